@@ -1,0 +1,59 @@
+# ACSR reproduction study. Every target works from a fresh clone: the project's
+# environment (.venv) is built from environment.lock on first use and rebuilt
+# whenever the lock or pyproject.toml changes.
+
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+# Jupyter looks in the environment before the user's folders, so notebooks run
+# on this environment's kernel and nothing installed elsewhere is picked up.
+export JUPYTER_PREFER_ENV_PATH := 1
+export JUPYTER_PLATFORM_DIRS := 1
+export MPLBACKEND := Agg
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+
+.PHONY: all env book notebooks test lab lock bench clean
+
+all: test book
+
+env: $(STAMP)
+
+$(STAMP): environment.lock pyproject.toml
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r environment.lock
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --editable .
+	$(BIN)/python -m pip check
+	touch $@
+
+book: $(STAMP)
+	$(BIN)/jupyter-book build book --all -W -n --keep-going
+	$(BIN)/python tools/check_offline.py book/_build/html
+
+notebooks: $(STAMP)
+	$(BIN)/python tools/run_notebooks.py
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lab: $(STAMP)
+	$(BIN)/jupyter-lab notebooks
+
+# Resolve requirements.in into the hashed lock with uv, in a throw-away tool
+# environment (uv itself is not part of the study's environment).
+lock:
+	$(PYTHON) -m venv .lockenv
+	.lockenv/bin/python -m pip install --quiet uv==0.13.8
+	.lockenv/bin/uv pip compile --quiet --python-version 3.11 --generate-hashes \
+	    --index-url https://pypi.org/simple --custom-compile-command "make lock" \
+	    requirements.in -o environment.lock
+	rm -rf .lockenv
+
+bench: $(STAMP)
+	$(BIN)/python -m benchmarks
+
+clean:
+	rm -rf $(VENV) .lockenv book/_build results .pytest_cache .hypothesis .jupyter_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

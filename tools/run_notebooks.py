@@ -1,0 +1,68 @@
+"""Execute the study's notebooks headless with nbclient (no Sphinx): ``make notebooks``.
+
+Runs every ``notebooks/*.ipynb`` in name order (or those named on the command
+line) on this environment's own kernel, each in its own folder, so they write
+``results/`` exactly as the book build does. Stops at the first error and names
+the notebook and the cell. The notebooks on disk are not modified.
+
+    python tools/run_notebooks.py                 # all
+    python tools/run_notebooks.py 03_hankel       # one (with or without .ipynb)
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+from nbclient.exceptions import CellExecutionError
+
+NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+
+
+def execute(path: Path, timeout: int = 600) -> nbformat.NotebookNode:
+    """Execute one notebook in its own folder; raise ``RuntimeError`` naming the failing cell."""
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
+    try:
+        client.execute()
+    except CellExecutionError as error:
+        index = next(
+            (i for i, cell in enumerate(nb.cells) if cell.get("cell_type") == "code" and _has_error(cell)),
+            None,
+        )
+        where = f"cell {index}" if index is not None else "a cell"
+        raise RuntimeError(f"{path.name}: {where} failed\n{error}") from None
+    return nb
+
+
+def _has_error(cell) -> bool:
+    return any(output.get("output_type") == "error" for output in cell.get("outputs", []))
+
+
+def main(argv: list[str]) -> int:
+    names = [name.removesuffix(".ipynb") for name in argv]
+    paths = sorted(NOTEBOOKS.glob("*.ipynb"))
+    if names:
+        unknown = sorted(set(names) - {p.stem for p in paths})
+        if unknown:
+            print(f"no such notebook: {', '.join(unknown)}", file=sys.stderr)
+            return 2
+        paths = [p for p in paths if p.stem in names]
+    for path in paths:
+        start = time.perf_counter()
+        print(f"running {path.name} ...", end=" ", flush=True)
+        try:
+            execute(path)
+        except RuntimeError as error:
+            print("FAILED")
+            print(error, file=sys.stderr)
+            return 1
+        print(f"ok ({time.perf_counter() - start:.1f} s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
