@@ -1,0 +1,75 @@
+"""The strict book build, on a tiny throw-away book that uses the real configuration.
+
+A cell error must fail the build, a clean book must build, and the built HTML
+must load nothing from outside (scripts, stylesheets, fonts, MathJax).
+"""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tools"))
+import check_offline  # noqa: E402
+
+JUPYTER_BOOK = Path(sys.executable).parent / "jupyter-book"
+
+pytestmark = pytest.mark.slow
+
+
+def _tiny_book(path: Path, second_cell: str) -> Path:
+    for name in ("_config.yml", "references.bib"):
+        shutil.copy(ROOT / "book" / name, path / name)
+    shutil.copytree(ROOT / "book" / "_ext", path / "_ext")
+    (path / "_toc.yml").write_text("format: jb-book\nroot: intro\nchapters:\n  - file: chapter\n")
+    (path / "intro.md").write_text("# Tiny\n\nAn equation, $T_{zw} = T_1 - T_2 \\bar Q T_3$, typeset offline.\n")
+    nb = nbformat.v4.new_notebook(
+        cells=[
+            nbformat.v4.new_markdown_cell("# Chapter\n\n$$\\sigma_1 \\ge \\sigma_2$$"),
+            nbformat.v4.new_code_cell("x = 2"),
+            nbformat.v4.new_code_cell(second_cell),
+        ]
+    )
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, path / "chapter.ipynb")
+    return path
+
+
+def _build(book: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(JUPYTER_BOOK), "build", str(book), "--all", "-W", "-n", "--keep-going"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_clean_book_builds_and_reads_offline(tmp_path):
+    book = _tiny_book(tmp_path, "print(x * 21)")
+    result = _build(book)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    html = book / "_build" / "html"
+    assert check_offline.external_loads(html) == []
+    assert check_offline.mathjax_is_bundled(html)
+
+
+def test_cell_error_fails_the_build(tmp_path):
+    book = _tiny_book(tmp_path, "1 / 0")
+    result = _build(book)
+    assert result.returncode != 0
+    assert "ZeroDivisionError" in result.stdout + result.stderr
+
+
+def test_offline_check_catches_an_external_script(tmp_path):
+    (tmp_path / "page.html").write_text(
+        '<html><head><script src="https://cdn.example.org/x.js"></script>'
+        '<link rel="stylesheet" href="//fonts.example.org/f.css"></head>'
+        '<body><a href="https://example.org">a link is fine</a></body></html>'
+    )
+    (tmp_path / "s.css").write_text("@font-face { src: url('https://fonts.example.org/a.woff2'); }")
+    problems = check_offline.external_loads(tmp_path)
+    assert len(problems) == 3, problems
