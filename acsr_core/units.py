@@ -1,6 +1,6 @@
 """The paper's nondimensionalisation (Table 1) and conversions to physical units.
 
-Everything inside :mod:`acsr_core` is nondimensional, as in the paper: time is
+Everything inside ``acsr_core`` is nondimensional, as in the paper: time is
 ``Omega*t`` (so the 4/rev blade-passage excitation is ``omega0 = 4``), length is
 divided by the rotor radius ``R``, mass by the blade mass ``m_b`` and force by
 ``m_b Omega^2 R``. Physical units appear only where a number is presented, and
