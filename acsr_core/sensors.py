@@ -1,0 +1,138 @@
+"""Sensor placement: Kammer's Effective Independence.
+
+The paper (Section III.A, Fig. 4) takes its 23 candidate sensor locations from
+Ref. 12, which ranks the fuselage nodes by the effective independence
+distribution of the Fisher information matrix. This module implements that
+method (Kammer 1991) on the vertical mode-shape rows of the model's nodes.
+
+References
+----------
+Kammer, D. C. (1991), "Sensor placement for on-orbit modal identification and
+correlation of large space structures", *Journal of Guidance, Control, and
+Dynamics* 14(2), 251-259.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Two effective-independence values closer than this are a tie (they lie in [0, 1]).
+TIE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class EfIResult:
+    """Outcome of :func:`effective_independence`.
+
+    Attributes
+    ----------
+    kept : tuple of int
+        The retained candidate ids, ascending.
+    deleted : tuple of int
+        The deleted candidate ids, in the order they were deleted.
+    effective_independence : ndarray
+        The final distribution ``E_D``: the diagonal of
+        ``Phi_s (Phi_s^T Phi_s)^-1 Phi_s^T`` over the kept candidates, in the
+        order of ``kept``.
+    fisher_determinant : float
+        ``det(Phi_s^T Phi_s)`` of the kept rows (the Fisher information matrix
+        up to the noise variance).
+    """
+
+    kept: tuple[int, ...]
+    deleted: tuple[int, ...]
+    effective_independence: np.ndarray
+    fisher_determinant: float
+
+
+def effective_independence_distribution(Phi: np.ndarray) -> np.ndarray:
+    """Diagonal of the projector ``E = Phi (Phi^T Phi)^-1 Phi^T``.
+
+    With the thin QR factorisation ``Phi = Q R``, ``E = Q Q^T`` and its
+    diagonal is the squared row norms of ``Q``.
+
+    Parameters
+    ----------
+    Phi : ndarray
+        Mode-shape rows (n_candidates x n_modes) of full column rank.
+
+    Returns
+    -------
+    ndarray
+        ``E_D`` (n_candidates,), each in [0, 1], summing to n_modes.
+    """
+    Q, _ = np.linalg.qr(Phi)
+    return np.sum(Q**2, axis=1)
+
+
+def effective_independence(Phi, candidates, n_keep: int) -> EfIResult:
+    """Kammer's Effective Independence: delete candidates until ``n_keep`` remain.
+
+    At each step the candidate contributing least to the linear independence
+    of the target modes - the smallest diagonal entry of
+    ``E = Phi (Phi^T Phi)^-1 Phi^T`` over the candidates still in the set - is
+    deleted, and ``E`` is recomputed (Kammer 1991).
+
+    Parameters
+    ----------
+    Phi : array_like
+        Mode-shape rows of the candidates (n_candidates x n_modes), e.g. the
+        vertical DOF of nodes 1..64 and the 20 elastic modes.
+    candidates : sequence of int
+        The id (node number) of each row of ``Phi``.
+    n_keep : int
+        Number of sensors to keep (the paper keeps 23).
+
+    Returns
+    -------
+    EfIResult
+
+    Raises
+    ------
+    ValueError
+        If ``n_keep`` or the number of candidates is smaller than the number
+        of modes (Effective Independence needs at least as many sensors as
+        modes), ``n_keep`` exceeds the number of candidates, candidate ids are
+        repeated, ``candidates`` and ``Phi`` disagree in length, or the modes
+        are not linearly independent over the candidates.
+
+    Notes
+    -----
+    Ties: values of ``E_D`` within ``TIE_TOLERANCE`` of the smallest count as
+    equal (a symmetric structure has exactly equal pairs, which round-off
+    separates at random), and among them the candidate listed last in
+    ``candidates`` is deleted first.
+    """
+    Phi = np.asarray(Phi, dtype=float)
+    ids = [int(c) for c in candidates]
+    if Phi.ndim != 2 or Phi.shape[0] != len(ids):
+        raise ValueError(f"Phi must have one row per candidate: {Phi.shape} for {len(ids)} candidates")
+    n_modes = Phi.shape[1]
+    if min(len(ids), n_keep) < n_modes:
+        raise ValueError(
+            f"Effective Independence needs at least as many sensors as modes: {n_modes} modes, "
+            f"{len(ids)} candidates, n_keep = {n_keep}"
+        )
+    if n_keep > len(ids):
+        raise ValueError(f"n_keep = {n_keep} exceeds the {len(ids)} candidates")
+    repeated = sorted({c for c in ids if ids.count(c) > 1})
+    if repeated:
+        raise ValueError(f"candidate ids repeated: {repeated}")
+    if np.linalg.matrix_rank(Phi) < n_modes:
+        raise ValueError(f"the {n_modes} modes are not linearly independent over the candidates")
+    remaining = list(range(len(ids)))
+    deleted = []
+    while len(remaining) > n_keep:
+        e = effective_independence_distribution(Phi[remaining])
+        ties = np.flatnonzero(e <= e.min() + TIE_TOLERANCE)
+        deleted.append(ids[remaining.pop(int(ties[-1]))])
+    order = sorted(remaining, key=lambda k: ids[k])
+    kept_rows = Phi[order]
+    return EfIResult(
+        kept=tuple(ids[k] for k in order),
+        deleted=tuple(deleted),
+        effective_independence=effective_independence_distribution(kept_rows),
+        fisher_determinant=float(np.linalg.det(kept_rows.T @ kept_rows)),
+    )

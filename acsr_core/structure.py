@@ -1,0 +1,560 @@
+"""The fuselage finite-element model: a 3-D space frame and its free-free modes.
+
+The paper's fuselage model (its Ref. 25: 64 nodes, 356 degrees of freedom) is
+not public, so the study builds its own: a space-frame idealisation of a
+semi-monocoque airframe to the paper's geometry (Section III), read from
+``data/fuselage_frame.json`` (nodes, beam elements, sections, lumped masses;
+SI units; the node numbering is documented in the file's ``notes``).
+
+Every node carries six degrees of freedom (three translations, three
+rotations), so our model has 64 x 6 = 384 DOF against the paper's 356. The
+paper does not say how it arrived at 356 (28 DOF fewer than 64 x 6: constrained
+rotations at pinned members, condensed slave DOF, or nodes with translations
+only); not knowing its constraints or condensation, we keep every nodal DOF.
+Only the 20 lowest elastic modes enter the coupled model, so the difference
+matters only through those modes.
+
+Members are 12-DOF Euler-Bernoulli beams with the consistent mass matrix
+(Przemieniecki 1968, Chs. 5 and 11). Global matrices are nondimensional as
+in the paper (:mod:`acsr_core.units`): translations in units of R, rotations in
+radians, time in 1/Omega, so that ``K_nd = S K_SI S / (m_b Omega^2 R^2)`` and
+``M_nd = S M_SI S / (m_b R^2)`` with ``S = diag(R for translations, 1 for
+rotations)``. The eigenvalues of ``(K_nd, M_nd)`` are then ``(omega/Omega)^2``
+and mass-normalised mode shapes are nondimensional.
+
+References
+----------
+Przemieniecki, J. S. (1968), *Theory of Matrix Structural Analysis*,
+McGraw-Hill: Ch. 5 (stiffness of the space-frame element), Ch. 6
+(transformation to global axes) and Ch. 11 (its consistent mass matrix).
+
+Mathews, Sule & Venkatesan (2002), Section III and Table 1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from .units import PAPER, Reference
+
+#: Names of the six nodal degrees of freedom, in their order at each node.
+COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
+
+_SECTION_PROPERTIES = ("E", "G", "rho", "A", "Iy", "Iz", "J")
+_RIGID_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Section:
+    """Beam cross-section and material (SI units).
+
+    ``Iy`` and ``Iz`` are the second moments of area about the element's local
+    y and z axes (``Iz`` resists bending in the local x-y plane), ``J`` the
+    torsion constant and ``nsm`` a non-structural mass per unit length (kg/m:
+    skin, floor, equipment carried by the member) that adds to ``rho*A`` in the
+    translational mass but not to the stiffness.
+    """
+
+    E: float
+    G: float
+    rho: float
+    A: float
+    Iy: float
+    Iz: float
+    J: float
+    nsm: float = 0.0
+
+
+@dataclass(frozen=True)
+class Element:
+    """A beam between two nodes (ids), with a section name and an orientation vector.
+
+    The orientation vector lies in the element's local x-y plane and is not
+    parallel to its axis: local x runs from the first node to the second,
+    local z is ``x cross v`` and local y completes the right-handed triad.
+    """
+
+    nodes: tuple[int, int]
+    section: str
+    orientation: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LumpedMass:
+    """A rigid point mass at a node (kg) with rotary inertias about global axes (kg m^2)."""
+
+    node: int
+    mass: float
+    Ixx: float = 0.0
+    Iyy: float = 0.0
+    Izz: float = 0.0
+    label: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """The space frame as read from its JSON file (SI units, nodes sorted by id).
+
+    Attributes
+    ----------
+    node_ids : ndarray
+        Node numbers, ascending (int).
+    coordinates : ndarray
+        Node coordinates (n x 3), m: x aft from the nose, y to starboard, z up.
+    elements : tuple of Element
+        The beams.
+    sections : dict
+        :class:`Section` by name.
+    lumped_masses : tuple of LumpedMass
+        Point masses at nodes.
+    mount_nodes : tuple of int
+        The gearbox mount nodes, in the paper's order (39, 48, 46, 37).
+    tail_node : int
+        The tail-end node.
+    notes : str
+        The file's description of the model (numbering, sections, masses).
+    """
+
+    node_ids: np.ndarray
+    coordinates: np.ndarray
+    elements: tuple[Element, ...]
+    sections: dict[str, Section]
+    lumped_masses: tuple[LumpedMass, ...]
+    mount_nodes: tuple[int, ...]
+    tail_node: int
+    notes: str = ""
+    _index: dict[int, int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "_index", {int(n): k for k, n in enumerate(self.node_ids)})
+
+    def index(self, node: int) -> int:
+        """Position of node ``node`` in ``node_ids`` (its DOF block starts at ``6*index``)."""
+        try:
+            return self._index[int(node)]
+        except KeyError:
+            raise ValueError(f"node {node} is not in the model") from None
+
+    def nondimensional_coordinates(self, ref: Reference = PAPER) -> np.ndarray:
+        """Node coordinates divided by the rotor radius R (n x 3)."""
+        return self.coordinates / ref.R
+
+
+def _positive(value, what: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{what} must be positive and finite, got {value!r}")
+    return value
+
+
+def _parse_sections(raw: dict) -> dict[str, Section]:
+    sections = {}
+    for name, props in raw.items():
+        missing = [p for p in _SECTION_PROPERTIES if p not in props]
+        if missing:
+            raise ValueError(f"section {name!r} lacks {', '.join(missing)}")
+        values = {p: _positive(props[p], f"section {name!r} property {p}") for p in _SECTION_PROPERTIES}
+        nsm = float(props.get("nsm", 0.0))
+        if not (math.isfinite(nsm) and nsm >= 0):
+            raise ValueError(f"section {name!r} property nsm must be non-negative, got {nsm!r}")
+        sections[name] = Section(**values, nsm=nsm)
+    return sections
+
+
+def _parse_nodes(raw: list) -> tuple[np.ndarray, np.ndarray]:
+    ids, xyz = [], []
+    for entry in raw:
+        node = int(entry["id"])
+        point = [float(entry[c]) for c in ("x", "y", "z")]
+        if not all(math.isfinite(c) for c in point):
+            raise ValueError(f"node {node} has non-finite coordinates {point}")
+        if node in ids:
+            raise ValueError(f"node {node} is defined twice")
+        ids.append(node)
+        xyz.append(point)
+    order = np.argsort(ids, kind="stable")
+    return np.asarray(ids, dtype=int)[order], np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+
+
+def _parse_elements(raw: list, index: dict[int, int], xyz: np.ndarray, sections: dict) -> tuple[Element, ...]:
+    elements = []
+    for k, entry in enumerate(raw):
+        i, j = (int(n) for n in entry["nodes"])
+        name = f"element {k} ({i}-{j})"
+        for node in (i, j):
+            if node not in index:
+                raise ValueError(f"{name} refers to undefined node {node}")
+        if entry["section"] not in sections:
+            raise ValueError(f"{name} refers to unknown section {entry['section']!r}")
+        axis = xyz[index[j]] - xyz[index[i]]
+        length = np.linalg.norm(axis)
+        if length == 0:
+            raise ValueError(f"{name} has zero length")
+        v = np.asarray(entry["orientation"], dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(np.cross(axis / length, v)) <= 1e-6 * np.linalg.norm(v):
+            raise ValueError(f"{name} has orientation {v.tolist()} parallel to its axis (or invalid)")
+        elements.append(Element((i, j), entry["section"], tuple(v.tolist())))
+    return tuple(elements)
+
+
+def _parse_lumped(raw: list, index: dict[int, int]) -> tuple[LumpedMass, ...]:
+    masses = []
+    for entry in raw:
+        lumped = LumpedMass(
+            node=int(entry["node"]),
+            mass=float(entry["mass"]),
+            Ixx=float(entry.get("Ixx", 0.0)),
+            Iyy=float(entry.get("Iyy", 0.0)),
+            Izz=float(entry.get("Izz", 0.0)),
+            label=str(entry.get("label", "")),
+        )
+        name = f"lumped mass {lumped.label or ''} at node {lumped.node}".replace("  ", " ")
+        if lumped.node not in index:
+            raise ValueError(f"{name}: node not in the model")
+        for prop in ("mass", "Ixx", "Iyy", "Izz"):
+            value = getattr(lumped, prop)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: {prop} must be non-negative, got {value!r}")
+        masses.append(lumped)
+    return tuple(masses)
+
+
+def load_frame(path: str | Path | None = None) -> Frame:
+    """Read and validate a space frame (default ``data/fuselage_frame.json``).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A JSON file with the schema of DESIGN.md: ``units`` ("SI"), ``notes``,
+        ``nodes``, ``sections``, ``elements``, ``lumped_masses``,
+        ``mount_nodes`` and ``tail_node``.
+
+    Returns
+    -------
+    Frame
+        The frame, nodes sorted by id.
+
+    Raises
+    ------
+    ValueError
+        If an element refers to an undefined node or unknown section, has zero
+        length or an orientation parallel to its axis; a section property is
+        not positive; a node id is repeated or has non-finite coordinates; a
+        lumped mass is negative; or a mount or tail node is not in the model.
+        The message names the offending item.
+    """
+    from .io import DATA_DIR
+
+    with open(path or DATA_DIR / "fuselage_frame.json") as handle:
+        raw = json.load(handle)
+    if raw.get("units", "SI") != "SI":
+        raise ValueError(f"frame units must be 'SI', got {raw['units']!r}")
+    node_ids, xyz = _parse_nodes(raw["nodes"])
+    index = {int(n): k for k, n in enumerate(node_ids)}
+    sections = _parse_sections(raw["sections"])
+    elements = _parse_elements(raw["elements"], index, xyz, sections)
+    lumped = _parse_lumped(raw.get("lumped_masses", []), index)
+    mounts = tuple(int(n) for n in raw["mount_nodes"])
+    for node in mounts:
+        if node not in index:
+            raise ValueError(f"mount node {node} is not in the model")
+    tail = int(raw["tail_node"])
+    if tail not in index:
+        raise ValueError(f"tail node {tail} is not in the model")
+    return Frame(node_ids, xyz, elements, sections, lumped, mounts, tail, str(raw.get("notes", "")))
+
+
+def _rotation(axis: np.ndarray, orientation) -> np.ndarray:
+    """3 x 3 direction cosines: rows are the local x, y, z axes in global coordinates."""
+    ex = axis / np.linalg.norm(axis)
+    ez = np.cross(ex, np.asarray(orientation, dtype=float))
+    ez /= np.linalg.norm(ez)
+    return np.vstack([ex, np.cross(ez, ex), ez])
+
+
+def beam_element(p1, p2, section: Section, orientation, local: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness and consistent mass of a 12-DOF Euler-Bernoulli space-frame beam.
+
+    The DOF order at each end is ``(u, v, w, theta_x, theta_y, theta_z)``. The
+    axial and torsional parts are linear, the bending parts cubic (Hermite)
+    interpolations; the mass matrix is consistent with them (Przemieniecki
+    1968, Chs. 5 and 11; no shear deformation or bending rotary inertia). The rotary mass about the axis uses the polar
+    second moment ``Iy + Iz`` (equal to ``J`` for a circular tube); the
+    non-structural mass ``nsm`` adds to the translational mass per length.
+
+    Parameters
+    ----------
+    p1, p2 : array_like
+        End coordinates (3,), SI.
+    section : Section
+        Material and section properties.
+    orientation : array_like
+        A vector in the local x-y plane (see :class:`Element`).
+    local : bool, optional
+        Return the matrices in local axes instead of global ones.
+
+    Returns
+    -------
+    K, M : ndarray
+        12 x 12 stiffness (N/m, N, N m) and mass (kg, kg m, kg m^2) matrices.
+    """
+    axis = np.asarray(p2, dtype=float) - np.asarray(p1, dtype=float)
+    L = float(np.linalg.norm(axis))
+    E, G, A, Iy, Iz, J = (section.E, section.G, section.A, section.Iy, section.Iz, section.J)
+    mu = section.rho * A + section.nsm
+    K = np.zeros((12, 12))
+    M = np.zeros((12, 12))
+    rod = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    rod_mass = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
+    for dofs, stiffness, mass in (((0, 6), E * A / L, mu * L), ((3, 9), G * J / L, section.rho * (Iy + Iz) * L)):
+        K[np.ix_(dofs, dofs)] += stiffness * rod
+        M[np.ix_(dofs, dofs)] += mass * rod_mass
+    bend_k = np.array(
+        [[12, 6 * L, -12, 6 * L], [6 * L, 4 * L**2, -6 * L, 2 * L**2], [-12, -6 * L, 12, -6 * L], [6 * L, 2 * L**2, -6 * L, 4 * L**2]]
+    ) / L**3
+    bend_m = np.array(
+        [[156, 22 * L, 54, -13 * L], [22 * L, 4 * L**2, 13 * L, -3 * L**2], [54, 13 * L, 156, -22 * L], [-13 * L, -3 * L**2, -22 * L, 4 * L**2]]
+    ) * (mu * L / 420)
+    flip = np.diag([1.0, -1.0, 1.0, -1.0])  # bending in x-z: theta_y = -dw/dx
+    for dofs, EI, sign in (((1, 5, 7, 11), E * Iz, np.eye(4)), ((2, 4, 8, 10), E * Iy, flip)):
+        K[np.ix_(dofs, dofs)] += EI * sign @ bend_k @ sign
+        M[np.ix_(dofs, dofs)] += sign @ bend_m @ sign
+    if local:
+        return K, M
+    T = np.kron(np.eye(4), _rotation(axis, orientation))
+    return T.T @ K @ T, T.T @ M @ T
+
+
+def _assemble(frame: Frame, ref: Reference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nondimensional K and M, and the rigid-body strain energy ``R^T K R`` summed element by element.
+
+    Each element's share of the 6 x 6 rigid-body energy is evaluated with the
+    rotations about its own first node (a rigid translation is annihilated
+    exactly), so its round-off scales with the element length rather than with
+    the distance to the c.g.
+    """
+    n = 6 * len(frame.node_ids)
+    K = np.zeros((n, n))
+    M = np.zeros((n, n))
+    rigid_energy = np.zeros((6, 6))
+    X = frame.nondimensional_coordinates(ref)
+    s = np.tile([ref.R, ref.R, ref.R, 1.0, 1.0, 1.0], 2)
+    k_unit, m_unit = ref.m_b * ref.Omega**2 * ref.R**2, ref.m_b * ref.R**2
+    for element in frame.elements:
+        i, j = (frame.index(node) for node in element.nodes)
+        k_e, m_e = beam_element(frame.coordinates[i], frame.coordinates[j], frame.sections[element.section], element.orientation)
+        k_e = s[:, None] * k_e * s / k_unit
+        dofs = np.r_[6 * i : 6 * i + 6, 6 * j : 6 * j + 6]
+        K[np.ix_(dofs, dofs)] += k_e
+        M[np.ix_(dofs, dofs)] += s[:, None] * m_e * s / m_unit
+        local = rigid_body_modes(X[[i, j]], X[i])
+        rigid_energy += local.T @ k_e @ local
+    for lumped in frame.lumped_masses:
+        d = 6 * frame.index(lumped.node)
+        M[d : d + 3, d : d + 3] += lumped.mass / ref.m_b * np.eye(3)
+        M[d + 3 : d + 6, d + 3 : d + 6] += np.diag([lumped.Ixx, lumped.Iyy, lumped.Izz]) / m_unit
+    return (K + K.T) / 2, (M + M.T) / 2, (rigid_energy + rigid_energy.T) / 2
+
+
+def assemble(frame: Frame, ref: Reference = PAPER) -> tuple[np.ndarray, np.ndarray]:
+    """Global stiffness and mass matrices of the frame, nondimensional.
+
+    Parameters
+    ----------
+    frame : Frame
+        The space frame.
+    ref : acsr_core.units.Reference, optional
+        The reference quantities (default: the paper's Table 1).
+
+    Returns
+    -------
+    K, M : ndarray
+        ``n_dof x n_dof`` (``n_dof = 6 n_nodes``) matrices
+        ``S K_SI S / (m_b Omega^2 R^2)`` and ``S M_SI S / (m_b R^2)``, DOF
+        ``6*index(node) + component``; lumped masses included.
+    """
+    K, M, _ = _assemble(frame, ref)
+    return K, M
+
+
+def rigid_body_modes(coordinates: np.ndarray, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The six geometric rigid-body modes of a set of 6-DOF nodes.
+
+    Parameters
+    ----------
+    coordinates : ndarray
+        Node coordinates (n x 3), in the same length unit as ``origin``.
+    origin : array_like, optional
+        The point the three rotations are about.
+
+    Returns
+    -------
+    ndarray
+        ``6n x 6``: columns are unit translations along x, y, z and unit
+        (small) rotations about axes through ``origin`` parallel to x, y, z.
+    """
+    r = np.asarray(coordinates, dtype=float) - np.asarray(origin, dtype=float)
+    modes = np.zeros((6 * len(r), 6))
+    for axis in range(3):
+        modes[axis::6, axis] = 1.0
+        modes[3 + axis :: 6, 3 + axis] = 1.0
+        rotation = np.cross(np.eye(3)[axis], r)  # displacement of each node under a unit rotation
+        for c in range(3):
+            modes[c::6, 3 + axis] = rotation[:, c]
+    return modes
+
+
+@dataclass(frozen=True, eq=False)
+class MassProperties:
+    """Mass, centre of mass and inertias about the centre of mass (nondimensional)."""
+
+    mass: float
+    cg: tuple[float, float, float]
+    I_xx: float
+    I_yy: float
+    I_zz: float
+    inertia: np.ndarray  #: the full 3 x 3 inertia tensor about the c.g.
+
+
+def mass_properties(M: np.ndarray, coordinates: np.ndarray) -> MassProperties:
+    """Rigid-body mass properties of a structure from its assembled mass matrix.
+
+    With ``R`` the rigid-body modes about the origin, ``R^T M R`` is the 6 x 6
+    rigid-body mass matrix ``[[m I, -m [c x]], [m [c x], J_O]]``; the centre of
+    mass ``c`` and the inertia tensor about it, ``J_O - m (|c|^2 I - c c^T)``,
+    follow.
+
+    Parameters
+    ----------
+    M : ndarray
+        Mass matrix (6 DOF per node, in the units of ``coordinates``).
+    coordinates : ndarray
+        Node coordinates (n x 3).
+
+    Returns
+    -------
+    MassProperties
+    """
+    rigid = rigid_body_modes(coordinates)
+    m6 = rigid.T @ M @ rigid
+    mass = m6[0, 0]
+    coupling = m6[3:, :3] / mass  # = [c x]
+    cg = np.array([coupling[2, 1], coupling[0, 2], coupling[1, 0]])
+    inertia = m6[3:, 3:] - mass * (cg @ cg * np.eye(3) - np.outer(cg, cg))
+    return MassProperties(float(mass), tuple(float(c) for c in cg), *(float(inertia[k, k]) for k in range(3)), inertia)
+
+
+@dataclass(frozen=True, eq=False)
+class FEModel:
+    """The fuselage FE model and its free-free modes (nondimensional).
+
+    Attributes
+    ----------
+    frame : Frame
+        The frame it was built from.
+    K : ndarray
+        Global stiffness matrix (``n_dof x n_dof``).
+    M : ndarray
+        Global mass matrix, lumped masses included.
+    omega : ndarray
+        The ``n_modes`` lowest elastic natural frequencies (omega/Omega), ascending.
+    Phi : ndarray
+        Their mode shapes (``n_dof x n_modes``), ``Phi^T M Phi = I``.
+    rigid : ndarray
+        The six geometric rigid-body modes about the centre of mass (unit
+        translations x, y, z, unit rotations about x, y, z), ``n_dof x 6``.
+    all_omega : ndarray
+        All ``n_dof - 6`` elastic frequencies, ascending.
+    rigid_omega : ndarray
+        The six frequencies of the rigid-body modes (zero to round-off).
+    """
+
+    frame: Frame
+    K: np.ndarray
+    M: np.ndarray
+    omega: np.ndarray
+    Phi: np.ndarray
+    rigid: np.ndarray
+    all_omega: np.ndarray
+    rigid_omega: np.ndarray
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom (6 per node)."""
+        return self.K.shape[0]
+
+    def dof(self, node: int, component: str) -> int:
+        """Global DOF index of ``component`` (one of ``x y z rx ry rz``) at ``node``."""
+        if component not in COMPONENTS:
+            raise ValueError(f"unknown component {component!r}; expected one of {', '.join(COMPONENTS)}")
+        return 6 * self.frame.index(node) + COMPONENTS.index(component)
+
+    def vertical(self, nodes) -> np.ndarray:
+        """Rows of :attr:`Phi` for the vertical (z) DOF of ``nodes`` (len(nodes) x n_modes)."""
+        return self.Phi[[self.dof(node, "z") for node in nodes]]
+
+    def mass_properties(self) -> MassProperties:
+        """Mass, c.g. and inertias about the c.g. from the assembled mass matrix (nondimensional)."""
+        return mass_properties(self.M, self.frame.nondimensional_coordinates())
+
+
+def build(frame: Frame | None = None, n_modes: int = 20) -> FEModel:
+    """Assemble the frame and solve its free-free generalised eigenproblem.
+
+    Parameters
+    ----------
+    frame : Frame, optional
+        The frame (default: :func:`load_frame` of the committed data).
+    n_modes : int, optional
+        Number of elastic modes kept in :attr:`FEModel.Phi`.
+
+    Returns
+    -------
+    FEModel
+
+    Raises
+    ------
+    ValueError
+        If the frame does not have exactly six rigid-body modes: the strain
+        energy of the six geometric rigid-body motions must give frequencies
+        below 1e-6 of the lowest elastic one (else an element strains under a
+        rigid motion), and the lowest elastic frequency must stand clear of
+        round-off, ``100 sqrt(eps) omega_max`` (else a mechanism or a
+        disconnected part adds a zero-energy mode).
+
+    Notes
+    -----
+    The elastic modes are the eigenpairs of ``(Q^T K Q, Q^T M Q)``
+    (``scipy.linalg.eigh``), ``Q`` an orthonormal basis of the M-orthogonal
+    complement of the exact rigid-body modes: in the full pencil the six zero
+    eigenvalues carry round-off of order ``eps * omega_max^2``, which as
+    frequencies is well above 1e-6 of the first elastic one. The rigid-body
+    strain energy is summed element by element about each element's own node
+    (rounding then scales with element length, not with the distance to the
+    c.g.).
+    """
+    frame = load_frame() if frame is None else frame
+    K, M, rigid_energy = _assemble(frame, PAPER)
+    X = frame.nondimensional_coordinates()
+    rigid = rigid_body_modes(X, mass_properties(M, X).cg)
+    Q = scipy.linalg.null_space(rigid.T @ M)
+    eigenvalues, vectors = scipy.linalg.eigh(Q.T @ K @ Q, Q.T @ M @ Q)
+    all_omega = np.sqrt(np.abs(eigenvalues))
+    rigid_omega = np.sqrt(np.abs(scipy.linalg.eigh(rigid_energy, rigid.T @ M @ rigid, eigvals_only=True)))
+    round_off = 100 * math.sqrt(np.finfo(float).eps) * all_omega[-1]
+    if rigid_omega.max() > _RIGID_TOLERANCE * all_omega[0] or all_omega[0] <= round_off:
+        raise ValueError(
+            f"the frame does not have exactly 6 rigid-body modes: rigid-body frequencies up to {rigid_omega.max():.3g}, "
+            f"lowest other mode {all_omega[0]:.3g} (it must exceed both {1 / _RIGID_TOLERANCE:g} times the former "
+            f"and the round-off level {round_off:.3g}): a mechanism, a disconnected part or an inconsistent element"
+        )
+    if not 0 < n_modes <= len(all_omega):
+        raise ValueError(f"n_modes must be between 1 and {len(all_omega)}, got {n_modes}")
+    Phi = Q @ vectors[:, :n_modes]
+    return FEModel(frame, K, M, all_omega[:n_modes], Phi, rigid, all_omega, rigid_omega)
