@@ -13,6 +13,10 @@ export JUPYTER_PREFER_ENV_PATH := 1
 export JUPYTER_PLATFORM_DIRS := 1
 export MPLBACKEND := Agg
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
+# One BLAS thread: the matrices are small (threads only add contention on 2 cores)
+# and single-threaded reductions make the results bit-for-bit repeatable.
+export OPENBLAS_NUM_THREADS := 1
+export OMP_NUM_THREADS := 1
 
 .PHONY: all env book notebooks test lab lock bench clean
 
