@@ -21,9 +21,15 @@ Control and Information Sciences 88, Springer, 1987, Ch. 4 (internal stability).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import control as ct
 import numpy as np
 
+from acsr_core.balancing import balanced_realization
+from acsr_core.decoupling import Decoupled, decouple
 from acsr_core.factorization import _indices, _inverse, _names, _ss, evaluate
+from acsr_core.rejection import Design, design
 from acsr_core.units import harmonic_acceleration_in_g
 
 __all__ = [
@@ -34,7 +40,18 @@ __all__ = [
     "harmonic_response",
     "vibration_levels",
     "control_forces",
+    "ACTUATORS",
+    "sensor_outputs",
+    "Pipeline",
+    "prepare",
+    "reduced_model",
+    "OrderResult",
+    "design_at_order",
+    "order_search",
 ]
+
+#: The four actuator inputs of the coupled plant, in the order of Table 4.
+ACTUATORS = ("u39", "u48", "u46", "u37")
 
 
 def close_loop(plant, K, sensors, actuators, disturbance="w"):
@@ -262,3 +279,143 @@ def control_forces(closed_loop, omega, F_z, actuators, disturbance="w"):
     column = _column(closed_loop, omega, disturbance)
     forces = F_z * column[_indices(_names(actuators, "actuator"), closed_loop.output_labels, "actuators", "outputs")]
     return np.abs(forces), np.degrees(np.angle(forces))
+
+
+def sensor_outputs(nodes) -> list[str]:
+    """Plant output names of sensor nodes (node ``n`` is output ``"z<n>"``); distinct, non-empty."""
+    nodes = [int(n) for n in nodes]
+    if not nodes:
+        raise ValueError("a sensor set needs at least one node")
+    repeated = sorted({n for n in nodes if nodes.count(n) > 1})
+    if repeated:
+        raise ValueError(f"sensor nodes repeated: {repeated}")
+    return [f"z{n}" for n in nodes]
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """Everything of Section II that does not depend on the reduced order, for one sensor set.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The full-order plant (Eq. 1).
+    sensors : tuple of str
+        Sensor outputs (``y = z``, Eq. 4 with ``C1 = C2``).
+    actuators : tuple of str
+        Control inputs.
+    disturbance : str
+        The hub-load input.
+    omega0 : float
+        Rejected frequency.
+    decoupled : acsr_core.decoupling.Decoupled
+        The split of Eq. 2.
+    flexible : control.StateSpace
+        The 46-state flexible part from ``(w, u)`` to the sensors: the system the paper balances.
+    balanced : control.StateSpace
+        Its balanced realization (Eq. 3).
+    hsv : numpy.ndarray
+        Its Hankel singular values (Table 3 for set I).
+    """
+
+    plant: ct.StateSpace
+    sensors: tuple
+    actuators: tuple
+    disturbance: str
+    omega0: float
+    decoupled: Decoupled
+    flexible: ct.StateSpace
+    balanced: ct.StateSpace
+    hsv: np.ndarray
+
+
+def prepare(plant, sensor_nodes, omega0, actuators=ACTUATORS, disturbance="w", n_rigid=6):
+    """Decouple the plant (Eq. 2) and balance its flexible part for one sensor set (Eq. 3).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Full-order plant with inputs ``w, u..`` and outputs ``z0..z64``.
+    sensor_nodes : sequence of int
+        Sensor nodes.
+    omega0 : float
+        Rejected frequency (4/rev: 4).
+    actuators : sequence of str
+        Control inputs (default the four mounts, Table 4 order).
+    disturbance : str
+        Hub-load input.
+    n_rigid : int
+        Number of zero eigenvalues (rigid-body states) split off.
+
+    Returns
+    -------
+    Pipeline
+    """
+    sensors = sensor_outputs(sensor_nodes)
+    _indices(sensors, plant.output_labels, "sensors", "outputs")
+    actuators = _names(actuators, "actuator")
+    dec = decouple(plant, n_rigid=n_rigid)
+    flex = dec.flexible
+    iu = _indices([disturbance, *actuators], flex.input_labels, "inputs", "inputs")
+    iy = _indices(sensors, flex.output_labels, "sensors", "outputs")
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (flex.A, flex.B, flex.C, flex.D))
+    flexible = _ss(A, B[:, iu], C[iy], D[np.ix_(iy, iu)], [disturbance, *actuators], sensors, "flexible")
+    balanced, _, _, hsv = balanced_realization(flexible)
+    return Pipeline(plant, tuple(sensors), tuple(actuators), disturbance, float(omega0), dec, flexible, balanced, hsv)
+
+
+def reduced_model(pipeline: Pipeline, r: int):
+    """The reduced model of Eq. 4: the first ``r`` states of the balanced realization."""
+    n = pipeline.balanced.nstates
+    if not (isinstance(r, (int, np.integer)) and 1 <= r <= n):
+        raise ValueError(f"reduced order r must be an integer in 1..{n}, got {r!r}")
+    b = pipeline.balanced
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (b.A, b.B, b.C, b.D))
+    return _ss(A[:r, :r], B[:r], C[:, :r], D, b.input_labels, b.output_labels, f"reduced_r{r}")
+
+
+@dataclass(frozen=True)
+class OrderResult:
+    """The controller designed on order ``r`` and its closed loop with the full plant.
+
+    Attributes
+    ----------
+    order : int
+        Reduced order ``r``.
+    design : acsr_core.rejection.Design
+        The design on the reduced model (Eqs. 5-15).
+    closed_loop : control.StateSpace
+        Full plant with ``u = K y`` (:func:`close_loop`): input ``w``, outputs ``z0..z64`` and the forces.
+    max_real : float
+        Largest real part of the closed-loop eigenvalues but the rigid-body zeros.
+    stable : bool
+        ``max_real < 0``.
+    """
+
+    order: int
+    design: Design
+    closed_loop: ct.StateSpace
+    max_real: float
+    stable: bool
+
+
+def design_at_order(pipeline: Pipeline, r: int, **options) -> OrderResult:
+    """Design on the order-``r`` model (Eq. 4) and close the loop on the full plant (Section III.C).
+
+    ``options`` go to :func:`acsr_core.rejection.design` (``F``, ``H``, ``p``, ``c``).
+    """
+    reduced = reduced_model(pipeline, r)
+    d = design(reduced, pipeline.disturbance, list(pipeline.actuators), list(pipeline.sensors), list(pipeline.sensors), pipeline.omega0, **options)
+    cl = close_loop(pipeline.plant, d.K, list(pipeline.sensors), list(pipeline.actuators), pipeline.disturbance)
+    worst = max_real_part(cl, n_rigid=pipeline.decoupled.A2.shape[0])
+    return OrderResult(int(r), d, cl, float(worst), bool(worst < 0))
+
+
+def order_search(pipeline: Pipeline, orders=None, **options) -> list[OrderResult]:
+    """Design and evaluate every order (default ``1..n``): the paper's search for the smallest stable order.
+
+    Stability need not be monotone in ``r``, so every order is evaluated; the
+    smallest stable one is ``min(o.order for o in results if o.stable)``.
+    """
+    orders = range(1, pipeline.balanced.nstates + 1) if orders is None else orders
+    return [design_at_order(pipeline, r, **options) for r in orders]

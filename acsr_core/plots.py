@@ -107,3 +107,40 @@ def bode(omega, responses, labels, styles=None, axes=None, title=None, mark=None
     if title:
         axes[0].set_title(title)
     return axes
+
+
+def coupled_schematic(ax=None):
+    """The coupled gearbox-fuselage model of the paper's Fig. 2, drawn by code.
+
+    A rigid gearbox (heave, pitch, roll) on four vertical mounts, each a
+    spring ``K_i``, a damper ``C_i`` and an actuator force ``u_i`` acting
+    equal and opposite on gearbox and roof; the hub load ``w`` on top; the
+    flexible fuselage below (rigid heave, pitch, roll and 20 elastic modes).
+    """
+    from matplotlib.patches import FancyArrowPatch, Polygon, Rectangle
+
+    if ax is None:
+        ax = plt.figure(figsize=(8, 4.2)).add_subplot()
+    # fuselage: cabin box and tail boom
+    ax.add_patch(Polygon([[0, 0], [4, 0], [4, 1.5], [0, 1.5]], closed=True, fc="0.92", ec="0.3"))
+    ax.add_patch(Polygon([[4, 0.8], [8.25, 1.0], [8.25, 1.2], [4, 1.3]], closed=True, fc="0.92", ec="0.3"))
+    ax.text(1.2, 0.6, "flexible fuselage\nrigid heave, pitch, roll\n+ 20 elastic modes", fontsize=8)
+    # gearbox
+    ax.add_patch(Rectangle((2.6, 2.35), 1.55, 0.7, fc="C0", alpha=0.35, ec="C0"))
+    ax.text(3.375, 2.7, "rigid gearbox\nheave, pitch, roll", ha="center", va="center", fontsize=8)
+    for x in (2.76, 4.0):
+        # spring (zig-zag), damper and actuator between roof (z = 1.5) and gearbox (z = 2.35)
+        zs = np.linspace(1.5, 2.35, 9)
+        ax.plot(x - 0.12 + 0.06 * (-1) ** np.arange(9) * (np.arange(9) % 8 != 0), zs, color="0.2", lw=1)
+        ax.plot([x + 0.06] * 2, [1.5, 1.85], color="0.2", lw=1)
+        ax.add_patch(Rectangle((x + 0.01, 1.85), 0.1, 0.2, fc="white", ec="0.2"))
+        ax.plot([x + 0.06] * 2, [2.0, 2.35], color="0.2", lw=1)
+        ax.add_patch(FancyArrowPatch((x + 0.22, 1.6), (x + 0.22, 2.25), arrowstyle="<->", color="C3", mutation_scale=8))
+    ax.text(4.35, 1.95, r"$K_i$, $C_i$, $u_i$" + "\n(4 mounts: nodes\n39, 48, 46, 37)", fontsize=8, color="C3")
+    ax.add_patch(FancyArrowPatch((3.375, 3.9), (3.375, 3.1), arrowstyle="<|-|>", color="k", mutation_scale=10))
+    ax.text(3.5, 3.45, r"hub load $w = F_z \cos(4\,\Omega t)$", fontsize=8)
+    ax.set_xlim(-0.3, 8.6)
+    ax.set_ylim(-0.3, 4.1)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return ax

@@ -1,9 +1,21 @@
-"""Sensor placement: Kammer's Effective Independence.
+"""Sensor placement: Kammer's Effective Independence and the paper's three sensor sets.
 
 The paper (Section III.A, Fig. 4) takes its 23 candidate sensor locations from
 Ref. 12, which ranks the fuselage nodes by the effective independence
 distribution of the Fisher information matrix. This module implements that
-method (Kammer 1991) on the vertical mode-shape rows of the model's nodes.
+method (Kammer 1991) on the vertical mode-shape rows of the model's nodes,
+and the three rules by which the paper picks its five-sensor sets
+(``data/paper/sensor_sets.csv``) as deterministic functions of the model:
+
+- set I: of the Effective-Independence-optimal nodes, the five with the
+  highest baseline 4/rev vibration;
+- set II: the five fuselage nodes with the highest baseline vibration;
+- set III: five nodes with low, but not the lowest, baseline vibration. Rule:
+  rank the fuselage nodes by baseline level, skip the lowest ``skip`` (default
+  6, about the lowest tenth of the 64 nodes) and take the next five.
+
+The paper's node numbers do not carry over (its FE model is not public), so
+each set is rebuilt by its rule on our model.
 
 References
 ----------
@@ -136,3 +148,59 @@ def effective_independence(Phi, candidates, n_keep: int) -> EfIResult:
         effective_independence=effective_independence_distribution(kept_rows),
         fisher_determinant=float(np.linalg.det(kept_rows.T @ kept_rows)),
     )
+
+
+def _ranked(levels: dict) -> list:
+    """Node ids by descending level; ties by ascending node id."""
+    if not levels:
+        raise ValueError("no baseline levels given")
+    values = np.array(list(levels.values()), dtype=float)
+    if not np.all(np.isfinite(values)) or np.any(values < 0):
+        raise ValueError("baseline levels must be finite and non-negative")
+    return sorted(levels, key=lambda node: (-levels[node], node))
+
+
+def set_I(levels: dict, efi_nodes, n: int = 5) -> tuple[int, ...]:
+    """Set I: the ``n`` Effective-Independence-optimal nodes with the highest baseline levels.
+
+    Parameters
+    ----------
+    levels : dict
+        Baseline 4/rev level of each fuselage node (node id to g).
+    efi_nodes : sequence of int
+        The Effective-Independence-optimal nodes (the paper's 23 of Fig. 4).
+    n : int
+        Set size (the paper uses five sensors for four actuators).
+
+    Returns
+    -------
+    tuple of int
+        The set, ascending.
+    """
+    missing = [node for node in efi_nodes if node not in levels]
+    if missing:
+        raise ValueError(f"EfI nodes without a baseline level: {missing}")
+    return _pick([node for node in _ranked(levels) if node in set(efi_nodes)], n)
+
+
+def set_II(levels: dict, n: int = 5) -> tuple[int, ...]:
+    """Set II: the ``n`` fuselage nodes with the highest baseline levels, ascending."""
+    return _pick(_ranked(levels), n)
+
+
+def set_III(levels: dict, n: int = 5, skip: int = 6) -> tuple[int, ...]:
+    """Set III: low but not the lowest levels: skip the ``skip`` lowest nodes, take the next ``n``, ascending."""
+    if not (isinstance(skip, (int, np.integer)) and skip >= 0):
+        raise ValueError(f"skip must be a non-negative integer, got {skip!r}")
+    ascending = _ranked(levels)[::-1]
+    if skip + n > len(ascending):
+        raise ValueError(f"cannot skip {skip} of {len(ascending)} nodes and still take {n}")
+    return _pick(ascending[skip:], n)
+
+
+def _pick(ranked: list, n: int) -> tuple[int, ...]:
+    if not (isinstance(n, (int, np.integer)) and n >= 1):
+        raise ValueError(f"a sensor set needs n >= 1 sensors, got {n!r}")
+    if n > len(ranked):
+        raise ValueError(f"a set of {n} sensors needs {n} candidates, only {len(ranked)} given")
+    return tuple(sorted(int(node) for node in ranked[:n]))
