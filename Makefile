@@ -11,7 +11,6 @@ STAMP  := $(VENV)/.installed
 # on this environment's kernel and nothing installed elsewhere is picked up.
 export JUPYTER_PREFER_ENV_PATH := 1
 export JUPYTER_PLATFORM_DIRS := 1
-export MPLBACKEND := Agg
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # One BLAS thread: the matrices are small (threads only add contention on 2 cores)
 # and single-threaded reductions make the results bit-for-bit repeatable.

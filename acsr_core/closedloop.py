@@ -40,6 +40,7 @@ __all__ = [
     "harmonic_response",
     "vibration_levels",
     "control_forces",
+    "fuselage_levels",
     "ACTUATORS",
     "sensor_outputs",
     "Pipeline",
@@ -250,6 +251,17 @@ def vibration_levels(sys, omega, F_z, disturbance="w", outputs=None):
     if outputs is not None:
         column = column[_indices(_names(outputs, "output"), sys.output_labels, "outputs", "outputs")]
     return harmonic_acceleration_in_g(F_z * column, omega)
+
+
+def fuselage_levels(sys, omega, F_z, disturbance="w") -> dict:
+    """Vibration level in g of every fuselage node, ``{node: level}``, from the outputs ``z1, z2, ...``.
+
+    Node 0 (the gearbox c.g., output ``z0``) is left out: the sensor-set rules
+    rank fuselage nodes only.
+    """
+    names = [n for n in sys.output_labels if n.startswith("z") and n[1:].isdigit() and n != "z0"]
+    values = vibration_levels(sys, omega, F_z, disturbance, outputs=names)
+    return {int(name[1:]): float(v) for name, v in zip(names, values)}
 
 
 def control_forces(closed_loop, omega, F_z, actuators, disturbance="w"):

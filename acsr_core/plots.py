@@ -30,7 +30,7 @@ def frame_3d(frame, ax=None, deformation=None, scale=1.0, labels=False, highligh
         Nodes to mark (e.g. sensors).
     """
     if ax is None:
-        ax = plt.figure(figsize=(9, 5)).add_subplot(projection="3d")
+        ax = plt.figure(figsize=(11, 6)).add_subplot(projection="3d")
     xyz = np.asarray(frame.coordinates)
     moved = xyz if deformation is None else xyz + scale * np.asarray(deformation)
     for element in frame.elements:
@@ -72,15 +72,17 @@ def levels(nodes, baseline, controlled=None, sensors=(), ax=None, title=None, cr
     ax.bar(nodes - offset, baseline, width=width, color="0.6", label="baseline")
     if controlled is not None:
         ax.bar(nodes + offset, controlled, width=width, color="C0", label="closed loop")
-    top = np.nanmax(np.r_[baseline, controlled if controlled is not None else []])
+    heights = np.fmax(baseline, controlled) if controlled is not None else np.asarray(baseline)
+    top = np.nanmax(heights)
     for node in sensors:
-        ax.annotate("", xy=(node, top * 1.4), xytext=(node, top * 4), arrowprops=dict(arrowstyle="->", color="C3"))
+        tip = heights[int(np.flatnonzero(nodes == node)[0])] * 1.15
+        ax.annotate("", xy=(node, tip), xytext=(node, tip * 3.5), arrowprops=dict(arrowstyle="->", color="C3"))
     for level in criteria:
         ax.axhline(level, color="C1", lw=0.7, ls="--")
-        ax.text(nodes.max() + 0.8, level, f"{level:g} g", va="center", fontsize=7, color="C1")
+        ax.text(nodes.max() + 1.0, level, f"{level:g} g", va="bottom", ha="right", fontsize=7, color="C1")
     ax.set_yscale("log")
     ax.set_xlim(nodes.min() - 1, nodes.max() + 3)
-    ax.set_ylim(None, top * 6)
+    ax.set_ylim(None, max(top * 6, max(criteria) * 1.5))
     ax.set_xlabel("node (0 = gearbox c.g.)")
     ax.set_ylabel("4/rev vertical acceleration (g)")
     ax.legend(loc="lower left", fontsize=8, ncol=2)

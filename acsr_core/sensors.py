@@ -204,3 +204,8 @@ def _pick(ranked: list, n: int) -> tuple[int, ...]:
     if n > len(ranked):
         raise ValueError(f"a set of {n} sensors needs {n} candidates, only {len(ranked)} given")
     return tuple(sorted(int(node) for node in ranked[:n]))
+
+
+def paper_sets(levels: dict, efi_nodes, skip: int = 6, n: int = 5) -> dict[str, tuple[int, ...]]:
+    """The paper's three sensor sets by their rules: ``{"I": ..., "II": ..., "III": ...}``."""
+    return {"I": set_I(levels, efi_nodes, n), "II": set_II(levels, n), "III": set_III(levels, n, skip)}

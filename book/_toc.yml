@@ -4,6 +4,7 @@ parts:
   - caption: Reproducing the paper
     chapters:
       - file: notebooks/01_model
+      - file: notebooks/05_controller
   - caption: Appendix
     chapters:
       - file: api
