@@ -1,0 +1,91 @@
+"""The design pipeline on the study's plant: decouple, balance, truncate, design, close the loop."""
+
+import numpy as np
+import pytest
+
+from acsr_core import closedloop, sensors, structure
+from acsr_core.balancing import balanced_truncation
+from acsr_core.factorization import evaluate
+from acsr_core.parameters import table1
+from acsr_core.updating import study_plant
+
+T1 = table1()
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return study_plant().sys
+
+
+@pytest.fixture(scope="module")
+def set_I(plant):
+    fe = structure.build()
+    levels = closedloop.fuselage_levels(plant, T1.omega0, T1.F_z)
+    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
+    return sensors.set_I(levels, efi.kept)
+
+
+@pytest.fixture(scope="module")
+def pipeline(plant, set_I):
+    return closedloop.prepare(plant, set_I, T1.omega0)
+
+
+def test_flexible_part_has_46_states_and_balanced_values(pipeline):
+    assert pipeline.flexible.nstates == 46
+    assert pipeline.flexible.input_labels == ["w", "u39", "u48", "u46", "u37"]
+    assert np.all(np.diff(pipeline.hsv) <= 0) and pipeline.hsv[-1] > 0
+
+
+@pytest.mark.parametrize("r", [1, 10, 18, 45])
+def test_reduced_model_is_the_balanced_truncation(pipeline, r):
+    ours = closedloop.reduced_model(pipeline, r)
+    reference, _ = balanced_truncation(pipeline.flexible, r)
+    for w in (0.5, 4.0, 7.0):
+        np.testing.assert_allclose(evaluate(ours, 1j * w), evaluate(reference, 1j * w), rtol=1e-7, atol=1e-12)
+
+
+def test_full_order_design_is_stable_and_keeps_the_rigid_zeros(pipeline):
+    # with F = H = 0 and the exact flexible model, the closed-loop spectrum is plant, plant and Q_bar's poles
+    result = closedloop.design_at_order(pipeline, 46)
+    assert result.stable
+    lam = np.linalg.eigvals(result.closed_loop.A)
+    rigid = np.sort(np.abs(lam))[:6]
+    assert np.all(rigid < 1e-6), rigid  # feedback of internal forces leaves the rigid-body zeros in place
+    assert np.sort(np.abs(lam))[6] > 0.1
+
+
+def test_controller_lowers_the_sensors_at_4_per_rev(plant, pipeline):
+    result = closedloop.design_at_order(pipeline, 46)
+    base = closedloop.vibration_levels(plant, T1.omega0, T1.F_z, outputs=list(pipeline.sensors))
+    controlled = closedloop.vibration_levels(result.closed_loop, T1.omega0, T1.F_z, outputs=list(pipeline.sensors))
+    assert np.linalg.norm(controlled) < 0.2 * np.linalg.norm(base)
+
+
+def test_load_path_isolation_on_the_study_plant(plant):
+    G = evaluate(plant, 1j * T1.omega0)
+    P1, P2 = G[1:, 0], G[1:, 1:]
+    u, *_ = np.linalg.lstsq(P2, -P1, rcond=None)
+    assert np.linalg.norm(P1 + P2 @ u) <= 1e-10 * np.linalg.norm(P1)
+    assert abs(G[0, 0] + G[0, 1:] @ u) * T1.omega0**2 * T1.m_GB == pytest.approx(1.0, rel=1e-9)
+
+
+def test_order_search_covers_every_order(pipeline):
+    results = closedloop.order_search(pipeline, orders=[10, 46])
+    assert [o.order for o in results] == [10, 46]
+    assert results[1].stable
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda p, s: closedloop.reduced_model(p, 0), "1..46"),
+        (lambda p, s: closedloop.reduced_model(p, 47), "1..46"),
+        (lambda p, s: closedloop.prepare(s, [1, 2, 99], 4.0), "z99"),
+        (lambda p, s: closedloop.prepare(s, [1, 1, 2], 4.0), "repeated"),
+        (lambda p, s: closedloop.prepare(s, [], 4.0), "at least one"),
+        (lambda p, s: closedloop.design_at_order(p, 10, p=0.0), "p"),
+    ],
+)
+def test_bad_input(pipeline, plant, call, match):
+    with pytest.raises(ValueError, match=match):
+        call(pipeline, plant)
