@@ -49,6 +49,8 @@ __all__ = [
     "OrderResult",
     "design_at_order",
     "order_search",
+    "SetStudy",
+    "study_set",
 ]
 
 #: The four actuator inputs of the coupled plant, in the order of Table 4.
@@ -431,3 +433,51 @@ def order_search(pipeline: Pipeline, orders=None, **options) -> list[OrderResult
     """
     orders = range(1, pipeline.balanced.nstates + 1) if orders is None else orders
     return [design_at_order(pipeline, r, **options) for r in orders]
+
+
+@dataclass(frozen=True)
+class SetStudy:
+    """One sensor set carried through Section III.C: order search, then the design at the smallest stable order.
+
+    Attributes
+    ----------
+    nodes : tuple of int
+        The sensor nodes.
+    pipeline : Pipeline
+        Decoupled and balanced flexible model for these sensors.
+    search : list of OrderResult
+        Every order ``1..n``.
+    min_stable_order : int or None
+        The smallest order whose controller stabilises the full model (``None``: none does).
+    result : OrderResult or None
+        The design at that order.
+    baseline, controlled : numpy.ndarray
+        4/rev levels (g) at every plant output without and with control (``controlled`` is
+        ``None`` when no order stabilises).
+    force_magnitude, force_phase_deg : numpy.ndarray or None
+        Actuator forces at 4/rev (nondimensional, degrees relative to the hub load).
+    """
+
+    nodes: tuple
+    pipeline: Pipeline
+    search: list
+    min_stable_order: int | None
+    result: OrderResult | None
+    baseline: np.ndarray
+    controlled: np.ndarray | None
+    force_magnitude: np.ndarray | None
+    force_phase_deg: np.ndarray | None
+
+
+def study_set(plant, nodes, omega0, F_z, **options) -> SetStudy:
+    """Order search for one sensor set and the closed loop at its smallest stable order (Section III.C)."""
+    pipeline = prepare(plant, nodes, omega0)
+    search = order_search(pipeline, **options)
+    stable = [o for o in search if o.stable]
+    result = stable[0] if stable else None
+    baseline = vibration_levels(plant, omega0, F_z)
+    if result is None:
+        return SetStudy(tuple(nodes), pipeline, search, None, None, baseline, None, None, None)
+    controlled = vibration_levels(result.closed_loop, omega0, F_z, outputs=plant.output_labels)
+    magnitude, phase = control_forces(result.closed_loop, omega0, F_z, pipeline.actuators)
+    return SetStudy(tuple(nodes), pipeline, search, result.order, result, baseline, controlled, magnitude, phase)

@@ -62,13 +62,20 @@ def _check_p(p):
     return float(p)
 
 
+#: Relative threshold below which singular values of ``T2(j omega0)`` and ``T3(j omega0)`` count as zero.
+PINV_RTOL = 1e-10
+
+
 def solve_eq14(T1, T2, T3, omega0):
     """``Q_bar(j omega0)`` from Eq. 14, least squares and minimum norm.
 
     ``Q_bar0 = T2^+ T1 T3^+`` with ``^+`` the Moore-Penrose pseudo-inverse of
     the complex matrices at ``s = j omega0``. It minimises the Frobenius norm
     of ``T1 - T2 Q T3`` and, among the minimisers, the norm of ``Q``; if Eq.
-    14 is consistent it is an exact solution.
+    14 is consistent it is an exact solution. Singular values below
+    ``PINV_RTOL`` times the largest count as zero (numerical rank): a
+    symmetric sensor set can make ``T2`` rank-deficient, and inverting a
+    round-off singular value would give a ``Q_bar`` of size ``1e13``.
 
     Parameters
     ----------
@@ -92,7 +99,7 @@ def solve_eq14(T1, T2, T3, omega0):
     """
     s = 1j * _check_omega0(omega0)
     t1, t2, t3 = evaluate(T1, s), evaluate(T2, s), evaluate(T3, s)
-    Q0 = np.linalg.pinv(t2) @ t1 @ np.linalg.pinv(t3)
+    Q0 = np.linalg.pinv(t2, rcond=PINV_RTOL) @ t1 @ np.linalg.pinv(t3, rcond=PINV_RTOL)
     scale = np.linalg.norm(t1, 2)
     residual = np.linalg.norm(t1 - t2 @ Q0 @ t3, 2) / scale if scale > 0 else 0.0
     return Q0, float(residual)

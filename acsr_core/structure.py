@@ -146,6 +146,18 @@ class Frame:
         return self.coordinates / ref.R
 
 
+_REQUIRED_KEYS = ("nodes", "sections", "elements", "mount_nodes", "tail_node")
+
+
+def _require(entry, keys, what: str) -> None:
+    """Raise ValueError naming the first of ``keys`` missing from the JSON object ``entry`` (``what`` names it)."""
+    if not isinstance(entry, dict):
+        raise ValueError(f"{what} must be a JSON object, got {type(entry).__name__}")
+    missing = [key for key in keys if key not in entry]
+    if missing:
+        raise ValueError(f"{what} lacks the required key{'s' if len(missing) > 1 else ''} {', '.join(repr(k) for k in missing)}")
+
+
 def _positive(value, what: str) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0):
@@ -169,7 +181,8 @@ def _parse_sections(raw: dict) -> dict[str, Section]:
 
 def _parse_nodes(raw: list) -> tuple[np.ndarray, np.ndarray]:
     ids, xyz = [], []
-    for entry in raw:
+    for k, entry in enumerate(raw):
+        _require(entry, ("id", "x", "y", "z"), f"node entry {k}")
         node = int(entry["id"])
         point = [float(entry[c]) for c in ("x", "y", "z")]
         if not all(math.isfinite(c) for c in point):
@@ -185,6 +198,9 @@ def _parse_nodes(raw: list) -> tuple[np.ndarray, np.ndarray]:
 def _parse_elements(raw: list, index: dict[int, int], xyz: np.ndarray, sections: dict) -> tuple[Element, ...]:
     elements = []
     for k, entry in enumerate(raw):
+        _require(entry, ("nodes", "section", "orientation"), f"element {k}")
+        if len(entry["nodes"]) != 2:
+            raise ValueError(f"element {k} must have exactly two nodes, got {entry['nodes']!r}")
         i, j = (int(n) for n in entry["nodes"])
         name = f"element {k} ({i}-{j})"
         for node in (i, j):
@@ -205,7 +221,8 @@ def _parse_elements(raw: list, index: dict[int, int], xyz: np.ndarray, sections:
 
 def _parse_lumped(raw: list, index: dict[int, int]) -> tuple[LumpedMass, ...]:
     masses = []
-    for entry in raw:
+    for k, entry in enumerate(raw):
+        _require(entry, ("node", "mass"), f"lumped mass entry {k}")
         lumped = LumpedMass(
             node=int(entry["node"]),
             mass=float(entry["mass"]),
@@ -246,13 +263,16 @@ def load_frame(path: str | Path | None = None) -> Frame:
         If an element refers to an undefined node or unknown section, has zero
         length or an orientation parallel to its axis; a section property is
         not positive; a node id is repeated or has non-finite coordinates; a
-        lumped mass is negative; or a mount or tail node is not in the model.
+        lumped mass is negative; a mount or tail node is not in the model; or
+        a required key (``nodes``, ``sections``, ``elements``, ``mount_nodes``,
+        ``tail_node``, or one of an entry's own keys) is missing.
         The message names the offending item.
     """
     from .io import DATA_DIR
 
     with open(path or DATA_DIR / "fuselage_frame.json") as handle:
         raw = json.load(handle)
+    _require(raw, _REQUIRED_KEYS, "the frame file")
     if raw.get("units", "SI") != "SI":
         raise ValueError(f"frame units must be 'SI', got {raw['units']!r}")
     node_ids, xyz = _parse_nodes(raw["nodes"])

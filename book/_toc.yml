@@ -5,6 +5,10 @@ parts:
     chapters:
       - file: notebooks/01_model
       - file: notebooks/05_controller
+      - file: notebooks/06_sensor_sets
+  - caption: Beyond the paper
+    chapters:
+      - file: notebooks/07_open_loop
   - caption: Appendix
     chapters:
       - file: api

@@ -274,3 +274,18 @@ def test_design_rejects_bad_frequencies(omega0):
     sys, u, y = reduced_plant(0)
     with pytest.raises(ValueError, match="omega0"):
         design(sys, "w", u, y, y, omega0)
+
+
+def test_eq14_ignores_round_off_singular_values():
+    # T2 of rank 2 plus a round-off direction: the minimum-norm solution must not invert the 1e-14
+    rng = np.random.default_rng(7)
+    U, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    V, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    t2 = U[:, :3] @ np.diag([1.0, 0.5, 1e-14]) @ V.T
+    t1 = rng.normal(size=(4, 1))
+    T1, T2, T3 = (ct.ss([], [], [], m) for m in (t1, t2, np.ones((4, 1))))
+    Q0, residual = solve_eq14(T1, T2, T3, 4.0)
+    assert np.linalg.norm(Q0) < 10.0
+    # same residual as the rank-2 least-squares problem
+    best = t1 - U[:, :2] @ (U[:, :2].T @ t1)
+    assert residual == pytest.approx(np.linalg.norm(best) / np.linalg.norm(t1), rel=1e-9)

@@ -295,6 +295,14 @@ def _mutate(kind, data):
     if kind == "negative lumped mass":
         data["lumped_masses"][0]["mass"] = -1.0
         return "node 55.*mass"
+    if kind.startswith("missing "):
+        key = kind.removeprefix("missing ")
+        if key in data:
+            del data[key]
+            return f"frame file lacks the required key '{key}'"
+        entry, key = key.split(".")
+        del data[entry][3][key]
+        return {"nodes": "node entry 3", "elements": "element 3", "lumped_masses": "lumped mass entry 3"}[entry] + f" lacks the required key '{key}'"
     raise AssertionError(kind)
 
 
@@ -309,6 +317,14 @@ BAD = [
     "duplicate node",
     "non-finite coordinate",
     "negative lumped mass",
+    "missing nodes",
+    "missing sections",
+    "missing elements",
+    "missing mount_nodes",
+    "missing tail_node",
+    "missing nodes.z",
+    "missing elements.orientation",
+    "missing lumped_masses.mass",
 ]
 
 
