@@ -17,7 +17,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: all env book notebooks test lab lock bench clean
+.PHONY: all env book notebooks test lab lock bench clean check-browser check-determinism
 
 all: test book
 
@@ -40,6 +40,15 @@ notebooks: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The built book in headless Chromium (Debian's chromium; apt-get install chromium):
+# every page, no failed request, no console error, equations typeset, images loaded.
+check-browser: $(STAMP)
+	$(BIN)/python tools/check_browser.py book/_build/html
+
+# Two clean builds in temporary folders give identical results/ and figures.
+check-determinism: $(STAMP)
+	$(BIN)/python tools/check_determinism.py
 
 lab: $(STAMP)
 	$(BIN)/jupyter-lab notebooks

@@ -48,6 +48,8 @@ sphinx:
     - sphinx.ext.autodoc
     - sphinx.ext.napoleon
   config:
+    html_context:
+      default_mode: light   # a first visit has no stored mode: without this the theme logs a console error
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_merge_streams: true

@@ -11,5 +11,6 @@ parts:
       - file: notebooks/07_open_loop
   - caption: Appendix
     chapters:
+      - file: notebooks/98_numerical_health
       - file: api
       - file: references
