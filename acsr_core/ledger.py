@@ -84,7 +84,8 @@ def _c02(results):
 
 def _c03(results):
     t = _read(results, "table2_eigenvalues")
-    ours, paper = t.real + 1j * t.imag, t.paper_real + 1j * t.paper_imag
+    ours = t["real"].to_numpy() + 1j * t["imag"].to_numpy()
+    paper = t["paper_real"].to_numpy() + 1j * t["paper_imag"].to_numpy()
     f_err = np.abs(np.abs(ours) / np.abs(paper) - 1)
     z_err = np.abs((ours.real / np.abs(ours)) / (paper.real / np.abs(paper)) - 1)
     status = REPRODUCED if f_err.max() <= 0.1 and z_err.max() <= 0.1 else QUALITATIVE if f_err.max() <= 0.1 else NOT

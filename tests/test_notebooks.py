@@ -61,3 +61,21 @@ def test_a_failing_cell_is_named(tmp_path):
     nbformat.write(nb, path)
     with pytest.raises(RuntimeError, match=r"broken.ipynb: cell 1 failed(.|\n)*ZeroDivisionError"):
         run_notebooks.execute(path)
+
+
+#: Claims the ledger marks reproduced (or qualitatively) on the study's model: a regression fails here.
+REPRODUCED = {"C01", "C02", "C04", "C06", "C20"}
+QUALITATIVE = {"C03", "C07", "C10", "C12", "C13", "C14", "C15", "C16", "C17"}
+
+
+@pytest.mark.slow
+def test_claims_hold(results):
+    """After every notebook ran (above, same results folder): judge the claims again from the results."""
+    from acsr_core import io, ledger
+
+    claims = ledger.ledger(io.paper_table("claims"), results).set_index("id")
+    assert (results / "claims.csv").is_file(), "the ledger notebook did not write claims.csv"
+    for claim in sorted(REPRODUCED):
+        assert claims.loc[claim, "status"] == ledger.REPRODUCED, (claim, claims.loc[claim, "reproduced_value"])
+    for claim in sorted(QUALITATIVE):
+        assert claims.loc[claim, "status"] in (ledger.REPRODUCED, ledger.QUALITATIVE), (claim, claims.loc[claim, "reproduced_value"])
