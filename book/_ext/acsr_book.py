@@ -5,8 +5,8 @@
   with ``automodule``, so a module added later appears with no edit here.
 - Offline: Jupyter Book 1 always loads ``sphinx_thebe``, which writes a
   ``https://unpkg.com`` script address into every page. The book has no live
-  kernels (launch buttons are off), so its hooks are disconnected and no page
-  refers to anything outside the book.
+  kernels (launch buttons are off), so its hooks and its stylesheet are
+  removed and no page refers to anything outside the book.
 """
 
 import importlib
@@ -34,4 +34,6 @@ def _disconnect(app, module: str) -> None:
 def setup(app):
     app.add_directive("acsr-api", AcsrApi)
     _disconnect(app, "sphinx_thebe")
+    # its stylesheet is registered at set-up; with its static path gone it would be a dead link
+    app.registry.css_files[:] = [(name, attrs) for name, attrs in app.registry.css_files if name != "sphinx-thebe.css"]
     return {"parallel_read_safe": True, "parallel_write_safe": True}
