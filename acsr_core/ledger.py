@@ -201,11 +201,14 @@ def _c20(results):
     r = orders["III"]
     if r is None:
         return Verdict("no order stabilises", NOT, "No reduced order gives a stabilising controller for set III.")
-    status = number(r, 30)
-    if status != REPRODUCED:
-        largest = all(o is not None and r > o for k, o in orders.items() if k != "III")
-        status = QUALITATIVE if largest else NOT
-    return Verdict(str(r), status, f"Rule: within 10 %, or qualitatively the largest of the three (ours: {orders}).")
+    largest = all(o is not None and r > o for k, o in orders.items() if k != "III")
+    close = number(r, 30) == REPRODUCED
+    status = REPRODUCED if close and largest else QUALITATIVE if close or largest else NOT
+    return Verdict(
+        f"{r} (set I {orders['I']}, set II {orders['II']})",
+        status,
+        "Rule: within 10 % of 30 and the largest of the three (the paper: 'very high compared to the other two'); one of the two: qualitatively.",
+    )
 
 
 def _c21(results):

@@ -15,6 +15,11 @@ parts:
   - caption: Beyond the paper
     chapters:
       - file: notebooks/07_open_loop
+      - file: notebooks/08_modal_truncation
+      - file: notebooks/09_robustness
+      - file: notebooks/10_time_domain
+      - file: notebooks/11_best_sensors
+      - file: notebooks/12_model_sensitivity
   - caption: Appendix
     chapters:
       - file: notebooks/98_numerical_health

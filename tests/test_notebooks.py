@@ -64,8 +64,8 @@ def test_a_failing_cell_is_named(tmp_path):
 
 
 #: Claims the ledger marks reproduced (or qualitatively) on the study's model: a regression fails here.
-REPRODUCED = {"C01", "C02", "C04", "C06", "C20"}
-QUALITATIVE = {"C03", "C07", "C10", "C12", "C13", "C14", "C15", "C16", "C17"}
+REPRODUCED = {"C01", "C02", "C04", "C06"}
+QUALITATIVE = {"C03", "C07", "C10", "C12", "C13", "C14", "C15", "C16", "C17", "C20"}
 
 
 @pytest.mark.slow
