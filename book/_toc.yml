@@ -20,8 +20,10 @@ parts:
       - file: notebooks/10_time_domain
       - file: notebooks/11_best_sensors
       - file: notebooks/12_model_sensitivity
+      - file: notebooks/13_scale
   - caption: Appendix
     chapters:
       - file: notebooks/98_numerical_health
+      - file: performance
       - file: api
       - file: references

@@ -1,0 +1,88 @@
+"""The benchmark code runs, on tiny sizes (no timing is asserted: timings depend on the machine)."""
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from benchmarks import build, cases, scale, timing  # noqa: E402
+from benchmarks.__main__ import environment, main  # noqa: E402
+
+
+def test_side_by_side_counts_and_ratio():
+    calls = {"a": 0, "b": 0}
+
+    def a():
+        calls["a"] += 1
+
+    def b():
+        calls["b"] += 1
+        sum(range(2000))
+
+    t = timing.side_by_side(a, b, repeat=3, min_sample_s=0.001)
+    assert t.repeat == 3 and calls["a"] >= 5 and calls["b"] >= 5
+    assert t.ours_s > 0 and t.reference_s > 0 and t.ratio > 0
+    alone = timing.side_by_side(a, None, repeat=2, min_sample_s=0.0)
+    assert math.isnan(alone.reference_s) and math.isnan(alone.ratio)
+
+
+def test_slicot_models_are_dense_float64():
+    sys_, hsv, w = cases.slicot_model("building")
+    for m in (sys_.A, sys_.B, sys_.C):
+        assert np.asarray(m).dtype == np.float64
+    assert sys_.nstates == hsv.size == 48 and w.ndim == 1
+    assert cases.band_rel_diff(hsv * (1 + 1e-9), hsv) == pytest.approx(1e-9)
+
+
+def test_cases_rows_on_a_small_model():
+    sys_, stored, w = cases.slicot_model("building")
+    row, accuracy = cases.hsv_case("building", sys_, stored, repeat=1)
+    assert set(row) == {"name", "ours_s", "reference_s", "ratio", "max_rel_diff"}
+    assert row["max_rel_diff"] < 1e-8 and accuracy["ours_vs_stored"] < 1e-8
+    row = cases.balred_case("building", sys_, 10, w[::8], repeat=1)
+    assert row["max_rel_diff"] < 1e-6
+    plant = cases.study_plant().sys
+    row = cases.frequency_case("plant", plant, np.linspace(0.1, 8.0, 50), repeat=1)
+    assert "newton" in row["name"] and row["max_rel_diff"] <= 1e-9
+
+
+def test_main_quick_writes_the_tables(tmp_path, monkeypatch):
+    monkeypatch.setenv("ACSR_RESULTS", str(tmp_path))
+    monkeypatch.setattr(cases, "SLICOT_MODELS", {"building": 10})
+    monkeypatch.setattr(cases, "order_search_case", lambda repeat: cases._row("order search", timing.Timing(1.0, math.nan, math.nan, 1), math.nan))
+    assert main(["--quick", "--repeat", "1"]) == 0
+    import pandas as pd
+
+    bench = pd.read_csv(tmp_path / "bench.csv")
+    assert list(bench.columns) == ["name", "ours_s", "reference_s", "ratio", "max_rel_diff"]
+    assert len(bench) >= 6 and (tmp_path / "bench_environment.csv").is_file()
+    assert "numpy" in set(environment().item)
+
+
+def test_scale_study_small_sizes():
+    sizes = scale.Sizes(modes=(4, 8), full_search_limit=30, search_samples=3, repeat=1)
+    table = scale.run(sizes, log=lambda *_: None)
+    assert list(table.modes) == [4, 8]
+    assert set(scale.STAGES) <= set(table.columns)
+    assert table.order_search_estimated.tolist() == [False, False]
+    assert np.all(table.pipeline_s > 0) and np.all(table.peak_mb > 0)
+    assert set(scale.slopes(table)) >= set(scale.STAGES)
+    states, modes, how = scale.largest_within(table, budget_s=1e-6)
+    assert how == "none" or states > 0
+
+
+def test_scale_study_samples_orders_of_a_larger_model():
+    sizes = scale.Sizes(modes=(12,), full_search_limit=10, search_samples=3, repeat=1)
+    table = scale.run(sizes, log=lambda *_: None)
+    assert table.order_search_estimated.tolist() == [True] and table.orders_evaluated.tolist() == [3]
+
+
+def test_measure_a_process_tree():
+    record = build.measure([sys.executable, "-c", "import numpy; x = numpy.ones(20_000_000); print('ok')"], interval=0.01)
+    assert record["returncode"] == 0 and "ok" in record["output"]
+    assert record["peak_process_rss_mb"] > 100 and record["wall_s"] > 0
