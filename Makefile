@@ -31,8 +31,13 @@ $(STAMP): environment.lock pyproject.toml
 	$(BIN)/python -m pip check
 	touch $@
 
+# The strict build: `jupyter-book build book --all -W -n --keep-going`, with
+# Sphinx reading (and so executing the notebooks) in BOOK_JOBS processes.
+BOOK_JOBS ?= 2
+export BOOK_JOBS
+
 book: $(STAMP)
-	$(BIN)/jupyter-book build book --all -W -n --keep-going
+	$(BIN)/python tools/build_book.py build book --all -W -n --keep-going
 	$(BIN)/python tools/check_offline.py book/_build/html
 
 notebooks: $(STAMP)

@@ -38,11 +38,24 @@ def paper_table(name: str):
     return pd.read_csv(path)
 
 
+def _atomic(path: Path, write) -> Path:
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it into place.
+
+    Chapters may run in parallel and two may write the same file: the reader
+    then sees one complete version, never a mixture.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+    return path
+
+
 def write_table(frame, name: str) -> Path:
     """Write a DataFrame to ``results/<name>.csv`` with a fixed float format (10 significant digits)."""
-    path = results_dir() / f"{name}.csv"
-    frame.to_csv(path, index=False, float_format="%.10g", lineterminator="\n")
-    return path
+    return _atomic(
+        results_dir() / f"{name}.csv",
+        lambda tmp: frame.to_csv(tmp, index=False, float_format="%.10g", lineterminator="\n"),
+    )
 
 
 def export_model(sys, name: str, **extra) -> list[Path]:
@@ -63,11 +76,13 @@ def export_model(sys, name: str, **extra) -> list[Path]:
         **{key: np.asarray(value) for key, value in extra.items()},
     }
     base = results_dir() / "models" / name
-    _write_npz(base.with_suffix(".npz"), arrays)
-    savemat(base.with_suffix(".mat"), arrays, do_compression=False, oned_as="column")
-    with open(base.with_suffix(".mat"), "r+b") as mat:  # the header holds a time stamp: fix it
-        mat.write(_MAT_HEADER)
-    return [base.with_suffix(".npz"), base.with_suffix(".mat")]
+
+    def write_mat(tmp):
+        savemat(tmp, arrays, appendmat=False, do_compression=False, oned_as="column")
+        with open(tmp, "r+b") as mat:  # the header holds a time stamp: fix it
+            mat.write(_MAT_HEADER)
+
+    return [_atomic(base.with_suffix(".npz"), lambda tmp: _write_npz(tmp, arrays)), _atomic(base.with_suffix(".mat"), write_mat)]
 
 
 _MAT_HEADER = b"MATLAB 5.0 MAT-file, written by acsr_core.io".ljust(116)

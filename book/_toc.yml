@@ -3,7 +3,7 @@ root: intro
 parts:
   - caption: The reproduction
     chapters:
-      - file: notebooks/99_ledger
+      - file: ledger
   - caption: Reproducing the paper
     chapters:
       - file: notebooks/01_model

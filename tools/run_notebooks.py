@@ -2,8 +2,10 @@
 
 Runs every ``notebooks/*.ipynb`` in name order (or those named on the command
 line) on this environment's own kernel, each in its own folder, so they write
-``results/`` exactly as the book build does. Stops at the first error and names
-the notebook and the cell. The notebooks on disk are not modified.
+``results/`` exactly as the book build does; after a full run it judges the
+paper's claims from them, as the book's ledger page does
+(``results/claims.csv``). Stops at the first error and names the notebook and
+the cell. The notebooks on disk are not modified.
 
     python tools/run_notebooks.py                 # all
     python tools/run_notebooks.py 03_hankel       # one (with or without .ipynb)
@@ -61,6 +63,11 @@ def main(argv: list[str]) -> int:
             print(error, file=sys.stderr)
             return 1
         print(f"ok ({time.perf_counter() - start:.1f} s)", flush=True)
+    if not names:
+        from acsr_core import io, ledger
+
+        claims = ledger.ledger(io.paper_table("claims"), io.results_dir())
+        print(f"ledger: {claims.status.value_counts().to_dict()} -> {io.write_table(claims, 'claims')}")
     return 0
 
 

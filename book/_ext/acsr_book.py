@@ -1,5 +1,9 @@
 """The book's own Sphinx extension.
 
+- Directive ``acsr-ledger``: the reproduction ledger. Its table is made when
+  the documents are resolved, after every chapter has been executed and has
+  written ``results/`` (also when Sphinx reads in parallel), by
+  :func:`acsr_core.ledger.ledger`, which also writes ``results/claims.csv``.
 - Directive ``acsr-api``: the API reference of every ``acsr_core`` module. It
   lists the package's modules at build time (``pkgutil``) and documents each
   with ``automodule``, so a module added later appears with no edit here.
@@ -12,7 +16,56 @@
 import importlib
 import pkgutil
 
+from docutils import nodes
+from sphinx.errors import ExtensionError
 from sphinx.util.docutils import SphinxDirective
+
+
+class ledger_table(nodes.General, nodes.Element):
+    """Placeholder for the ledger, replaced in ``doctree-resolved``."""
+
+
+class AcsrLedger(SphinxDirective):
+    def run(self):
+        return [ledger_table()]
+
+
+_COLOURS = {"reproduced": "#c8e6c9", "reproduced qualitatively": "#fff3c4", "not reproduced": "#ffcdd2"}
+_WIDTHS = {"claim": "28%", "paper": "10%", "ours": "19%", "status": "14%", "why": "29%"}
+
+
+def _ledger_html(claims) -> str:
+    import html
+
+    counts = claims.status.value_counts()
+    summary = ", ".join(f"<b>{counts.get(k, 0)}</b> {k}" for k in _COLOURS)
+    head = "".join(f'<th style="width:{w}; text-align:left">{c}</th>' for c, w in _WIDTHS.items())
+    rows = []
+    for _, c in claims.iterrows():
+        cells = [f"{c['id']} ({c['section']}): {c['claim']}", c["paper_value"], c["reproduced_value"], c["status"], c["note"]]
+        tds = [f"<td>{html.escape(str(v))}</td>" for v in cells]
+        tds[3] = f'<td style="background-color:{_COLOURS[c["status"]]}">{html.escape(c["status"])}</td>'
+        rows.append("<tr>" + "".join(tds) + "</tr>")
+    return (
+        f"<p>Of the {len(claims)} claims: {summary}.</p>"
+        '<table class="table acsr-ledger" style="table-layout:fixed; width:100%; font-size:0.82em">'
+        f"<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+    )
+
+
+def _render_ledger(app, doctree, docname):
+    placeholders = list(doctree.findall(ledger_table))
+    if not placeholders:
+        return
+    from acsr_core import io, ledger
+
+    try:
+        claims = ledger.ledger(io.paper_table("claims"), io.results_dir())
+    except FileNotFoundError as error:
+        raise ExtensionError(f"the ledger needs the chapters' results: {error}") from error
+    io.write_table(claims, "claims")
+    for node in placeholders:
+        node.replace_self(nodes.raw("", _ledger_html(claims), format="html"))
 
 
 class AcsrApi(SphinxDirective):
@@ -31,8 +84,20 @@ def _disconnect(app, module: str) -> None:
         listeners[:] = [lst for lst in listeners if getattr(lst.handler, "__module__", "") != module]
 
 
+def _declare_parallel_safe(app, config):
+    """Jupyter Book's own extensions that leave Sphinx to guess are safe to read and write in parallel."""
+    for name in ("sphinx_multitoc_numbering", "sphinx-mathjax-offline", "sphinx_jupyterbook_latex"):
+        extension = app.extensions.get(name)
+        if extension is not None and extension.parallel_read_safe is None:
+            extension.parallel_read_safe = extension.parallel_write_safe = True
+
+
 def setup(app):
     app.add_directive("acsr-api", AcsrApi)
+    app.add_directive("acsr-ledger", AcsrLedger)
+    app.add_node(ledger_table, html=(lambda self, node: None, lambda self, node: None))
+    app.connect("doctree-resolved", _render_ledger)
+    app.connect("config-inited", _declare_parallel_safe)
     _disconnect(app, "sphinx_thebe")
     # its stylesheet is registered at set-up; with its static path gone it would be a dead link
     app.registry.css_files[:] = [(name, attrs) for name, attrs in app.registry.css_files if name != "sphinx-thebe.css"]
