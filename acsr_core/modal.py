@@ -32,13 +32,13 @@ Structures*, Springer, 2004, Sections 2.2 and 6.1 (modal form, modal norms).
 
 from __future__ import annotations
 
-import operator
 from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from acsr_core.balancing import _order
 from acsr_core.closedloop import OrderResult, Pipeline, close_loop, max_real_part
 from acsr_core.factorization import _ss
 from acsr_core.frequency import frequency_response
@@ -223,15 +223,7 @@ def modal_truncation(sys, r, rule: str = "peak"):
         an ``r`` that would split a complex pair.
     """
     form = sys if isinstance(sys, ModalForm) else modal_form(sys)
-    n = form.sys.nstates
-    if isinstance(r, bool):
-        raise TypeError(f"order r must be an integer, got {r!r}")
-    try:
-        r = operator.index(r)
-    except TypeError:
-        raise TypeError(f"order r must be an integer, got {r!r}") from None
-    if not 1 <= r <= n:
-        raise ValueError(f"order r = {r} is outside 1 .. n = {n}")
+    r = _order(r, form.sys.nstates)
     ranking = form.ranking(rule)
     filled = np.cumsum(form.sizes[ranking])
     count = int(np.searchsorted(filled, r)) + 1
