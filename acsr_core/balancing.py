@@ -25,8 +25,9 @@ The rules used throughout:
   :func:`acsr_core.decoupling.zero_eigenvalue_tol`); this margin classifies
   such a pair as marginal. In modal coordinates the pair is much smaller,
   about ``sqrt(eps ||A||)``. For the 52-state fuselage model (``||A||_1``
-  about 800) the margin is 1.2e-5: its computed rigid-body eigenvalues are
-  about 4e-8 and the slowest flexible decay rate is 4e-3 (Table 2). For the
+  of order 1e3) the margin is of order 1e-5: its computed rigid-body
+  eigenvalues are of order 1e-8 and the slowest flexible decay rate is about
+  3e-3 (Table 2). For the
   SLICOT benchmarks it is at most 7e-4, against decay rates of at least
   3e-3. Otherwise a ``ValueError`` asks to decouple the rigid-body modes
   first.

@@ -40,6 +40,7 @@ __all__ = [
     "harmonic_response",
     "vibration_levels",
     "control_forces",
+    "fuselage_outputs",
     "fuselage_levels",
     "ACTUATORS",
     "sensor_outputs",
@@ -198,6 +199,13 @@ def is_stable(sys, n_rigid=6):
     return bool(max_real_part(sys, n_rigid) < 0)
 
 
+def _check_load(omega, F_z):
+    if not (np.isfinite(omega) and omega > 0):
+        raise ValueError(f"the frequency must be positive and finite, got {omega!r}")
+    if not np.isfinite(F_z):
+        raise ValueError(f"the hub-load amplitude F_z must be finite, got {F_z!r}")
+
+
 def _column(sys, omega, disturbance):
     """The response of every output to a unit harmonic ``disturbance`` at ``omega``."""
     iw = _indices(_names(disturbance, "disturbance"), sys.input_labels, "disturbances", "inputs")
@@ -249,10 +257,16 @@ def vibration_levels(sys, omega, F_z, disturbance="w", outputs=None):
     numpy.ndarray
         Acceleration amplitudes in g, one per output.
     """
+    _check_load(omega, F_z)
     column = _column(sys, omega, disturbance)
     if outputs is not None:
         column = column[_indices(_names(outputs, "output"), sys.output_labels, "outputs", "outputs")]
     return harmonic_acceleration_in_g(F_z * column, omega)
+
+
+def fuselage_outputs(sys) -> list[str]:
+    """The fuselage node outputs ``z1, z2, ...`` of a plant or closed loop (``z0``, the gearbox, left out)."""
+    return [n for n in sys.output_labels if n.startswith("z") and n[1:].isdigit() and n != "z0"]
 
 
 def fuselage_levels(sys, omega, F_z, disturbance="w") -> dict:
@@ -261,7 +275,7 @@ def fuselage_levels(sys, omega, F_z, disturbance="w") -> dict:
     Node 0 (the gearbox c.g., output ``z0``) is left out: the sensor-set rules
     rank fuselage nodes only.
     """
-    names = [n for n in sys.output_labels if n.startswith("z") and n[1:].isdigit() and n != "z0"]
+    names = fuselage_outputs(sys)
     values = vibration_levels(sys, omega, F_z, disturbance, outputs=names)
     return {int(name[1:]): float(v) for name, v in zip(names, values)}
 
@@ -290,6 +304,7 @@ def control_forces(closed_loop, omega, F_z, actuators, disturbance="w"):
         Phase in degrees relative to the hub load: force ``i`` is
         ``magnitude_i cos(omega t + phase_i)`` for the load ``F_z cos(omega t)``.
     """
+    _check_load(omega, F_z)
     column = _column(closed_loop, omega, disturbance)
     forces = F_z * column[_indices(_names(actuators, "actuator"), closed_loop.output_labels, "actuators", "outputs")]
     return np.abs(forces), np.degrees(np.angle(forces))
@@ -365,6 +380,8 @@ def prepare(plant, sensor_nodes, omega0, actuators=ACTUATORS, disturbance="w", n
     -------
     Pipeline
     """
+    if not (np.isfinite(omega0) and omega0 > 0):
+        raise ValueError(f"omega0 must be a positive finite frequency, got {omega0!r}")
     sensors = sensor_outputs(sensor_nodes)
     _indices(sensors, plant.output_labels, "sensors", "outputs")
     actuators = _names(actuators, "actuator")

@@ -38,9 +38,10 @@ def zero_eigenvalue_tol(A) -> float:
     1e-16) and at most about :math:`\sqrt{\varepsilon}\,\|A\|` in any
     basis (``a <= ||A||``). The tolerance is a hundred times that worst case.
     It scales with ``A``, so the rule does not depend on units. For the
-    52-state fuselage model (:math:`\|A\|_1 \approx 800`) it is about 1.2e-3:
-    far above its computed rigid-body eigenvalues (about 4e-8) and far below
-    the smallest flexible eigenvalue magnitude (0.66, Table 2);
+    52-state fuselage model (:math:`\|A\|_1` of order 1e3) it is of order
+    1e-3: far above its computed rigid-body eigenvalues (order 1e-8) and far
+    below the smallest flexible eigenvalue magnitude (about 0.66, Table 2; the
+    numerical-health appendix prints the values);
     :func:`decouple` checks the count, so a tolerance that swallowed a
     flexible eigenvalue would raise an error, not pass silently.
 

@@ -72,6 +72,8 @@ def evaluate(sys, s):
     numpy.ndarray
         Complex array of shape ``(noutputs, ninputs)``.
     """
+    if not np.isfinite(s):
+        raise ValueError(f"the evaluation point s must be finite, got {s!r}")
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
     return C @ np.linalg.solve(s * np.eye(n) - A, B.astype(complex)) + D

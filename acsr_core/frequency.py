@@ -47,7 +47,11 @@ allowed). Four evaluations, chosen by ``method``:
 All four work on the diagonally scaled system ``(S^-1 A S, S^-1 B, C S, D)``
 of LAPACK's ``gebal`` (powers of 2, so exact): Schur and Sylvester steps are
 backward stable in norm, and a closed loop whose blocks differ by orders of
-magnitude would otherwise lose digits that the pivoted LU keeps.
+magnitude would otherwise lose digits that the pivoted LU keeps. Scale factors
+more than ``MAX_SCALE_RATIO`` apart are not applied. Whatever route ``"auto"``
+takes, its result is finally compared with the direct solve of the unscaled
+system at the grid points nearest the eigenvalues and at both ends; if they
+differ by more than ``VERIFY_RTOL``, the direct solve is returned.
 
 References
 ----------
@@ -64,7 +68,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["MAX_CONDITION", "VERIFY_RTOL", "METHODS", "frequency_response", "response_and_route"]
+__all__ = ["MAX_CONDITION", "MAX_SCALE_RATIO", "VERIFY_RTOL", "METHODS", "frequency_response", "response_and_route"]
 
 #: Eigenvalue condition number ``kappa_k`` above which ``method="auto"``
 #: treats an eigenvalue as (nearly) defective and leaves it out of the modal sum.
@@ -134,7 +138,8 @@ def response_and_route(sys, omegas, method: str = "auto"):
         raise ValueError("omegas must be a 1-D array of finite real frequencies")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got {method!r}")
-    A, B, C, D = _balanced(*_matrices(sys))
+    A0, B0, C0, D = _matrices(sys)
+    A, B, C, D = _balanced(A0, B0, C0, D)
     if A.shape[0] == 0 or omegas.size == 0:
         return np.broadcast_to(D.astype(complex), (omegas.size, *D.shape)).copy(), "constant"
     s = 1j * omegas
@@ -156,6 +161,11 @@ def response_and_route(sys, omegas, method: str = "auto"):
         out, route = _modal(lam, V, _inverse(V), B, C, s), "modal"
     else:
         out, route = _auto(A, B, C, s, lam, V, T, Z)
+        # whatever route auto took, it must agree with the direct solve of the unscaled system
+        check = np.unique(np.r_[0, s.size - 1, np.argsort(np.abs(s[:, None] - lam[None, :]).min(axis=1))[:8]])
+        exact = _direct(A0, B0, C0, s[check])
+        if not np.max(np.abs(out[:, :, check] - np.moveaxis(exact, 0, -1))) <= VERIFY_RTOL * np.max(np.abs(exact)):
+            out, route = np.moveaxis(_direct(A0, B0, C0, s), 0, -1), f"direct ({route} failed the check)"
     if np.any(D):
         out += D[:, :, None]
     return np.moveaxis(out, -1, 0), route
@@ -170,11 +180,22 @@ def _distance_to_grid(omegas, lam):
     return float(np.min(np.hypot(lam.real, nearest)))
 
 
+#: Largest ratio of ``gebal``'s scale factors that is applied; beyond it the unscaled system is used.
+MAX_SCALE_RATIO = 1e8
+
+
 def _balanced(A, B, C, D):
-    """``(S^-1 A S, S^-1 B, C S, D)`` with the diagonal scaling ``S`` of LAPACK's ``gebal`` (powers of 2, exact)."""
+    """``(S^-1 A S, S^-1 B, C S, D)`` with the diagonal scaling ``S`` of LAPACK's ``gebal`` (powers of 2, exact).
+
+    A nearly nilpotent ``A`` (the decoupled rigid-body block) gets scale factors
+    many decades apart, which promote round-off entries to the size of real
+    ones: above ``MAX_SCALE_RATIO`` the system is left unscaled.
+    """
     if A.shape[0] == 0:
         return A, B, C, D
     _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    if scale.max() / scale.min() > MAX_SCALE_RATIO:
+        return A, B, C, D
     return A * (scale[None, :] / scale[:, None]), B / scale[:, None], C * scale[None, :], D
 
 

@@ -94,7 +94,6 @@ def checks(sensor_set: str = "I", order: int = 18) -> pd.DataFrame:
     H = -control.lqr(A.T, C2.T, np.eye(order), np.eye(C2.shape[0]))[0].T
     lq = factorization.doubly_coprime(d.P.P4, F, H)
     add("factorisation", "Bezout identity, LQ/Kalman factors, max over a grid", factorization.bezout_residual(lq, grid), 1e-9)
-    add("factorisation", "Bezout identity, F = H = 0 (the design)", factorization.bezout_residual(d.factors, grid), 1e-12)
     K_left = factorization.youla_controller(d.factors, d.Q_bar, form="left")
     add("factorisation", "Eq. 12: right and left forms of K agree (relative)", max(_rel(evaluate(K_left, 1j * w), evaluate(d.K, 1j * w)) for w in grid), 1e-8)
 

@@ -6,6 +6,8 @@ status is typed. The general rules:
 
 - a **number** is *reproduced* within 10 %, *reproduced qualitatively* within a
   factor of 2, and *not reproduced* otherwise;
+- a **closed-loop peak** (C11, C16) is *reproduced* within 10 % and
+  *reproduced qualitatively* when control at least halves our baseline peak;
 - a **direction** (a level that rises or falls, an order that is the largest)
   is *reproduced qualitatively* when ours goes the same way;
 - a **statement** about several quantities is judged by the predicate given

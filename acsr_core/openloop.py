@@ -73,6 +73,10 @@ def harmonic_control(plant, sensor_nodes, omega0, F_z, weights=None, actuators=A
     -------
     HarmonicControl
     """
+    if not (np.isfinite(omega0) and omega0 > 0):
+        raise ValueError(f"omega0 must be a positive finite frequency, got {omega0!r}")
+    if not np.isfinite(F_z):
+        raise ValueError(f"F_z must be finite, got {F_z!r}")
     rows = _indices(sensor_outputs(sensor_nodes), plant.output_labels, "sensors", "outputs")
     cols = _indices(["w", *actuators], plant.input_labels, "inputs", "inputs")
     G = evaluate(plant, 1j * float(omega0))[:, cols]
@@ -83,5 +87,6 @@ def harmonic_control(plant, sensor_nodes, omega0, F_z, weights=None, actuators=A
     P1s, P2s = G[rows, 0] * F_z, G[rows, 1:]
     u, *_ = np.linalg.lstsq(root * P2s, -(root[:, 0] * P1s), rcond=None)
     z = G[:, 0] * F_z + G[:, 1:] @ u
-    residual = float(np.linalg.norm(z[rows]) / np.linalg.norm(P1s))
+    scale = np.linalg.norm(P1s)
+    residual = float(np.linalg.norm(z[rows]) / scale) if scale > 0 else 0.0
     return HarmonicControl(u, harmonic_acceleration_in_g(z, omega0), residual)

@@ -67,6 +67,8 @@ class Table1:
         for name in ("K_i", "m_F", "m_GB", "I_xxF", "I_yyF", "I_GB", "NB"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"Table 1 value {name} must be positive, got {getattr(self, name)!r}")
+        if self.NB != int(self.NB):
+            raise ValueError(f"Table 1 value NB (number of blades) must be an integer, got {self.NB!r}")
         for name in ("C_i", "beta_F"):
             if getattr(self, name) < 0:
                 raise ValueError(f"Table 1 value {name} must be non-negative, got {getattr(self, name)!r}")

@@ -137,6 +137,8 @@ def eq15_coefficients(Q0, omega0, p=1.0, c=1.0):
     """
     omega0, p = _check_omega0(omega0), _check_p(p)
     Q0 = np.asarray(Q0, dtype=complex)
+    if not np.all(np.isfinite(Q0)) or not np.all(np.isfinite(np.asarray(c, dtype=float))):
+        raise ValueError("Q_bar(j omega0) and the leading coefficient c must be finite")
     c = np.broadcast_to(np.asarray(c, dtype=float), Q0.shape)
     rhs = Q0 * (p + 1j * omega0) ** 2
     return rhs.imag / omega0, c * omega0**2 + rhs.real

@@ -40,14 +40,13 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from acsr_core.closedloop import close_loop, max_real_part
+from acsr_core.closedloop import close_loop, fuselage_outputs, max_real_part
 from acsr_core.coupled import CoupledModel, coupled_plant
 from acsr_core.factorization import _indices, _names, _ss
 from acsr_core.frequency import frequency_response
 from acsr_core.units import harmonic_acceleration_in_g
 
 __all__ = [
-    "fuselage_outputs",
     "fuselage_peak",
     "loop_at_input",
     "resonance_grid",
@@ -59,11 +58,6 @@ __all__ = [
     "monte_carlo_stability",
     "wilson_interval",
 ]
-
-
-def fuselage_outputs(sys) -> list[str]:
-    """The fuselage node outputs ``z1, z2, ...`` of a plant or closed loop (``z0``, the gearbox, left out)."""
-    return [n for n in sys.output_labels if n.startswith("z") and n[1:].isdigit() and n != "z0"]
 
 
 def fuselage_peak(sys, omegas, F_z, disturbance="w", outputs=None):
@@ -84,7 +78,7 @@ def fuselage_peak(sys, omegas, F_z, disturbance="w", outputs=None):
     disturbance : str
         The hub-load input.
     outputs : sequence of str, optional
-        The outputs over which the peak is taken (default :func:`fuselage_outputs`).
+        The outputs over which the peak is taken (default :func:`acsr_core.closedloop.fuselage_outputs`).
 
     Returns
     -------

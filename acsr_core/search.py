@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acsr_core.closedloop import fuselage_outputs
 from acsr_core.factorization import _indices, evaluate
 from acsr_core.rejection import PINV_RTOL
 from acsr_core.units import harmonic_acceleration_in_g
@@ -104,7 +105,7 @@ def steady_context(plant, flexible, omega0, F_z, actuators, candidates=None, dis
     outputs = tuple(plant.output_labels)
     if tuple(flexible.output_labels) != outputs:
         raise ValueError("the flexible model must have the plant's outputs, in the same order")
-    fuselage_names = [n for n in outputs if n.startswith("z") and n[1:].isdigit() and n != "z0"]
+    fuselage_names = fuselage_outputs(plant)
     cand = fuselage_names if candidates is None else list(candidates)
     cols_p = _indices([disturbance, *actuators], list(plant.input_labels), "inputs", "inputs")
     cols_f = _indices([disturbance, *actuators], list(flexible.input_labels), "inputs", "inputs")

@@ -122,6 +122,8 @@ def effective_independence(Phi, candidates, n_keep: int) -> EfIResult:
     if Phi.ndim != 2 or Phi.shape[0] != len(ids):
         raise ValueError(f"Phi must have one row per candidate: {Phi.shape} for {len(ids)} candidates")
     n_modes = Phi.shape[1]
+    if not np.all(np.isfinite(Phi)):
+        raise ValueError("the mode-shape rows Phi must be finite")
     if min(len(ids), n_keep) < n_modes:
         raise ValueError(
             f"Effective Independence needs at least as many sensors as modes: {n_modes} modes, "

@@ -16,7 +16,10 @@ modes are then paired by an optimal assignment
 (:func:`scipy.optimize.linear_sum_assignment`) on the cost
 ``|ln(omega_i / omega_j)| + |g_i - g_j|``, ``g`` being 1 for gearbox-dominated
 modes and 0 otherwise: a gearbox mode is never paired with a fuselage mode,
-and within each class the pairing is the one closest in frequency.
+and within each class the pairing is the one closest in frequency. For a cost
+that grows with the distance of the logarithms, that assignment pairs the modes
+of a class in order of frequency (sorted matching is optimal in one
+dimension), which is how the least-squares fit pairs them.
 """
 
 from __future__ import annotations

@@ -58,17 +58,17 @@ def _fuselage():
 
 CASES = [
     # units and Table 1
-    ("reference: negative radius", lambda tmp: units.Reference(R=-6.0), ValueError, "R"),
+    ("reference: negative radius", lambda tmp: units.Reference(R=-6.0), ValueError, "reference R must be a positive finite number"),
     ("units: unknown quantity kind", lambda tmp: units.to_physical(1.0, "speed"), ValueError, "speed"),
     ("Table 1: non-finite mount damping", lambda tmp: parameters.table1().with_(C_i=float("nan")), ValueError, "C_i"),
     ("paper table: unknown name", lambda tmp: io.paper_table("table5"), ValueError, "table5"),
     # frame data
     ("frame: element with an undefined node", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["elements"][0].update(nodes=[1, 99]))), ValueError, "99"),
-    ("frame: zero-length element", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["elements"][0].update(nodes=[1, 1]))), ValueError, "length|same node|zero"),
-    ("frame: non-positive section property", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["sections"]["boom"].update(E=0.0))), ValueError, "E"),
+    ("frame: zero-length element", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["elements"][0].update(nodes=[1, 1]))), ValueError, r"element 0 \(1-1\) has zero length"),
+    ("frame: non-positive section property", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["sections"]["boom"].update(E=0.0))), ValueError, "section 'boom' property E must be positive"),
     ("frame: mount node not in the model", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d.update(mount_nodes=[39, 48, 46, 99]))), ValueError, "99"),
     ("frame: missing key", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d.pop("elements"))), ValueError, "elements"),
-    ("frame: non-finite coordinate", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["nodes"][0].update(x=float("inf")))), ValueError, "finite|coordinate"),
+    ("frame: non-finite coordinate", lambda tmp: structure.load_frame(_frame_json(tmp, lambda d: d["nodes"][0].update(x=float("inf")))), ValueError, "node 1 has non-finite coordinates"),
     # coupled model
     ("coupled: modal frequencies not positive", lambda tmp: coupled.ModalFuselage(-np.ones(2), np.zeros((3, 2)), np.arange(1, 4), np.zeros((3, 2)), (1, 2)), ValueError, "positive"),
     ("coupled: mode-shape array of the wrong shape", lambda tmp: coupled.ModalFuselage(np.ones(2), np.zeros((3, 5)), np.arange(1, 4), np.zeros((3, 2)), (1, 2)), ValueError, "phi_z"),
@@ -97,7 +97,14 @@ CASES = [
     ("closed loop: repeated sensor", lambda tmp: closedloop.prepare(_plant(), [1, 2, 2, 4, 5], 4.0), ValueError, "repeated"),
     ("closed loop: empty sensor set", lambda tmp: closedloop.prepare(_plant(), [], 4.0), ValueError, "at least one"),
     ("closed loop: order out of range", lambda tmp: closedloop.reduced_model(_pipeline(), 47), ValueError, "1..46"),
-    ("closed loop: unknown disturbance input", lambda tmp: closedloop.vibration_levels(_plant(), 4.0, 1e-4, disturbance="v"), ValueError, "v"),
+    ("closed loop: unknown disturbance input", lambda tmp: closedloop.vibration_levels(_plant(), 4.0, 1e-4, disturbance="v"), ValueError, "disturbances v not among the system's inputs"),
+    ("closed loop: NaN hub load", lambda tmp: closedloop.vibration_levels(_plant(), 4.0, float("nan")), ValueError, "F_z must be finite"),
+    ("closed loop: NaN frequency", lambda tmp: closedloop.vibration_levels(_plant(), float("nan"), 1e-4), ValueError, "frequency must be positive"),
+    ("closed loop: NaN omega0 for the design", lambda tmp: closedloop.prepare(_plant(), [1, 2, 3, 4, 5], float("nan")), ValueError, "omega0"),
+    ("evaluation at a non-finite point", lambda tmp: factorization.evaluate(STABLE, complex("nan")), ValueError, "must be finite"),
+    ("Eq. 15: non-finite Q_bar(j omega0)", lambda tmp: rejection.eq15_coefficients(np.full((1, 1), np.nan), 4.0), ValueError, "must be finite"),
+    ("Table 1: non-integer blade count", lambda tmp: parameters.table1().with_(NB=4.5), ValueError, "NB"),
+    ("EfI: non-finite mode shapes", lambda tmp: sensors.effective_independence(np.full((30, 20), np.nan), range(30), 23), ValueError, "finite"),
     # frequency responses and open loop
     ("frequency response: NaN frequency", lambda tmp: frequency.frequency_response(STABLE, [np.nan]), ValueError, "finite"),
     ("frequency response: frequency on a pole", lambda tmp: frequency.frequency_response(MARGINAL, [2.0]), ValueError, "eigenvalue"),

@@ -176,7 +176,7 @@ def test_fuselage_peak_is_the_max_of_vibration_levels():
     t1, plant, sets, pipes = study()
     omegas = np.array([3.7, 4.0, 4.25])
     peak, node = robustness.fuselage_peak(plant, omegas, t1.F_z)
-    names = robustness.fuselage_outputs(plant)
+    names = closedloop.fuselage_outputs(plant)
     for i, w in enumerate(omegas):
         lv = closedloop.vibration_levels(plant, w, t1.F_z, outputs=names)
         assert peak[i] == pytest.approx(lv.max(), rel=1e-10) and node[i] == int(np.argmax(lv))

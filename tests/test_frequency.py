@@ -166,3 +166,14 @@ def test_closed_loops_against_extended_precision(order):
     omegas = np.linspace(0.2, 8.0, 41)
     exact = _extended(loop, omegas)
     assert _rel(frequency_response(loop, omegas), exact) <= 1e-9
+
+
+def test_decoupled_rigid_part_of_the_study_plant():
+    # a nearly nilpotent 6 x 6 block: scaling would promote round-off to real couplings
+    from acsr_core.decoupling import decouple
+    from acsr_core.factorization import evaluate
+
+    rigid = decouple(study_plant().sys).rigid
+    omegas = np.linspace(0.3, 8.0, 60)
+    reference = np.stack([evaluate(rigid, 1j * w) for w in omegas])
+    assert _rel(frequency_response(rigid, omegas), reference) <= 1e-9

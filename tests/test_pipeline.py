@@ -70,9 +70,11 @@ def test_load_path_isolation_on_the_study_plant(plant):
 
 
 def test_order_search_covers_every_order(pipeline):
-    results = closedloop.order_search(pipeline, orders=[10, 46])
-    assert [o.order for o in results] == [10, 46]
-    assert results[1].stable
+    results = closedloop.order_search(pipeline)
+    assert [o.order for o in results] == list(range(1, 47))
+    assert results[-1].stable
+    chosen = closedloop.order_search(pipeline, orders=[10, 46])
+    assert [(o.order, o.max_real) for o in chosen] == [(o.order, o.max_real) for o in (results[9], results[45])]
 
 
 @pytest.mark.parametrize(
@@ -83,7 +85,7 @@ def test_order_search_covers_every_order(pipeline):
         (lambda p, s: closedloop.prepare(s, [1, 2, 99], 4.0), "z99"),
         (lambda p, s: closedloop.prepare(s, [1, 1, 2], 4.0), "repeated"),
         (lambda p, s: closedloop.prepare(s, [], 4.0), "at least one"),
-        (lambda p, s: closedloop.design_at_order(p, 10, p=0.0), "p"),
+        (lambda p, s: closedloop.design_at_order(p, 10, p=0.0), "need p > 0"),
     ],
 )
 def test_bad_input(pipeline, plant, call, match):

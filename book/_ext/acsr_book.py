@@ -3,7 +3,8 @@
 - Directive ``acsr-ledger``: the reproduction ledger. Its table is made when
   the documents are resolved, after every chapter has been executed and has
   written ``results/`` (also when Sphinx reads in parallel), by
-  :func:`acsr_core.ledger.ledger`, which also writes ``results/claims.csv``.
+  :func:`acsr_core.ledger.ledger`; this extension writes the table to
+  ``results/claims.csv``.
 - Directive ``acsr-api``: the API reference of every ``acsr_core`` module. It
   lists the package's modules at build time (``pkgutil``) and documents each
   with ``automodule``, so a module added later appears with no edit here.
