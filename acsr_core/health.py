@@ -64,9 +64,7 @@ def checks(sensor_set: str = "I", order: int = 18) -> pd.DataFrame:
     add("coupled model", "load-path isolation: ||P1 + P2 u*|| / ||P1|| over nodes 1..64", np.linalg.norm(G[1:, 0] + G[1:, 1:] @ u) / np.linalg.norm(G[1:, 0]), 1e-10)
     add("coupled model", "isolated gearbox is a free mass: | |z0| w0^2 m_GB - 1 |", abs(abs(G[0, 0] + G[0, 1:] @ u) * t1.omega0**2 * t1.m_GB - 1), 1e-9)
 
-    levels = closedloop.fuselage_levels(plant, t1.omega0, t1.F_z)
-    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
-    nodes = sensors.paper_sets(levels, efi.kept)[sensor_set]
+    nodes = sensors.study_sets(plant, fe, t1.omega0, t1.F_z)[sensor_set]
     pipe = closedloop.prepare(plant, nodes, t1.omega0)
     dec = pipe.decoupled
     add("decoupling", "off-diagonal blocks of T_bar^-1 A T_bar (relative)", dec.residual, 1e-10)

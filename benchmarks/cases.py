@@ -73,9 +73,7 @@ def set_I_pipeline():
     t = table1()
     plant = study_plant().sys
     fe = structure.build()
-    levels = closedloop.fuselage_levels(plant, t.omega0, t.F_z)
-    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
-    nodes = sensors.paper_sets(levels, efi.kept)["I"]
+    nodes = sensors.study_sets(plant, fe, t.omega0, t.F_z)["I"]
     return plant, nodes, closedloop.prepare(plant, nodes, t.omega0)
 
 

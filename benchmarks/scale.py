@@ -91,9 +91,7 @@ def set_I_nodes():
     t = table1()
     plant = study_plant().sys
     fe = structure.build()
-    levels = closedloop.fuselage_levels(plant, t.omega0, t.F_z)
-    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
-    return tuple(sensors.paper_sets(levels, efi.kept)["I"])
+    return tuple(sensors.study_sets(plant, fe, t.omega0, t.F_z)["I"])
 
 
 def _timed(fn, repeat):

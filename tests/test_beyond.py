@@ -49,9 +49,7 @@ def study():
     t1 = table1()
     plant = study_plant().sys
     fe = structure.build()
-    levels = closedloop.fuselage_levels(plant, t1.omega0, t1.F_z)
-    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
-    sets = sensors.paper_sets(levels, efi.kept)
+    sets = sensors.study_sets(plant, fe, t1.omega0, t1.F_z)
     pipes = {k: closedloop.prepare(plant, v, t1.omega0) for k, v in sets.items()}
     return t1, plant, sets, pipes
 

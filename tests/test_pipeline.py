@@ -19,10 +19,7 @@ def plant():
 
 @pytest.fixture(scope="module")
 def set_I(plant):
-    fe = structure.build()
-    levels = closedloop.fuselage_levels(plant, T1.omega0, T1.F_z)
-    efi = sensors.effective_independence(fe.vertical(fe.frame.node_ids), fe.frame.node_ids, 23)
-    return sensors.set_I(levels, efi.kept)
+    return sensors.study_sets(plant, structure.build(), T1.omega0, T1.F_z)["I"]
 
 
 @pytest.fixture(scope="module")
