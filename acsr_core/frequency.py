@@ -49,8 +49,9 @@ of LAPACK's ``gebal`` (powers of 2, so exact): Schur and Sylvester steps are
 backward stable in norm, and a closed loop whose blocks differ by orders of
 magnitude would otherwise lose digits that the pivoted LU keeps. Scale factors
 more than ``MAX_SCALE_RATIO`` apart are not applied. Whatever route ``"auto"``
-takes, its result is finally compared with the direct solve of the unscaled
-system at the grid points nearest the eigenvalues and at both ends; if they
+takes, its result is compared with a direct solve at a few sensitive grid
+points (the modal routes inside ``_auto``; the Schur routes against the
+unscaled system, at the points nearest the eigenvalues and both ends); if they
 differ by more than ``VERIFY_RTOL``, the direct solve is returned.
 
 References
@@ -161,7 +162,8 @@ def response_and_route(sys, omegas, method: str = "auto"):
         out, route = _modal(lam, V, _inverse(V), B, C, s), "modal"
     else:
         out, route = _auto(A, B, C, s, lam, V, T, Z)
-        # whatever route auto took, it must agree with the direct solve of the unscaled system
+    if route.startswith("schur") and method == "auto":
+        # auto's Schur routes are not checked inside _auto: they must agree with the direct solve of the unscaled system
         check = np.unique(np.r_[0, s.size - 1, np.argsort(np.abs(s[:, None] - lam[None, :]).min(axis=1))[:8]])
         exact = _direct(A0, B0, C0, s[check])
         if not np.max(np.abs(out[:, :, check] - np.moveaxis(exact, 0, -1))) <= VERIFY_RTOL * np.max(np.abs(exact)):
