@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .io import paper_table
+
 REPRODUCED = "reproduced"
 QUALITATIVE = "reproduced qualitatively"
 NOT = "not reproduced"
@@ -105,10 +107,11 @@ def _c04(results):
 
 def _c05(results):
     hsv = _read(results, "table3_hsv_set_I").hsv.to_numpy()
+    paper = paper_table("table3_hsv").hsv.to_numpy()
     pairs = hsv[1::2] / hsv[0::2]
     paired = float(np.mean(pairs > 0.95))
-    range_ours, range_paper = hsv[0] / hsv[-1], 0.5002 / 0.00211
-    ends = number(hsv[0], 0.5002) == REPRODUCED and number(hsv[-1], 0.00211) == REPRODUCED
+    range_ours, range_paper = hsv[0] / hsv[-1], paper[0] / paper[-1]
+    ends = number(hsv[0], paper[0]) == REPRODUCED and number(hsv[-1], paper[-1]) == REPRODUCED
     status = REPRODUCED if ends and paired >= 0.8 else QUALITATIVE if paired >= 0.8 and 1 / 3 <= range_ours / range_paper <= 3 else NOT
     return Verdict(
         f"{hsv[0]:.3g} to {hsv[-1]:.2g}; {100 * paired:.0f} % of pairs within 5 %",
