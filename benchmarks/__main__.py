@@ -71,7 +71,7 @@ def environment(suite: str = "full") -> pd.DataFrame:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=9, help="timed samples of each side (default 9)")
-    parser.add_argument("--quick", action="store_true", help="3 samples, SLICOT building only, 200 frequencies")
+    parser.add_argument("--quick", action="store_true", help="3 samples of at least 20 ms, SLICOT building only, 200 frequencies")
     parser.add_argument("--build", action="store_true", help="also time make notebooks and make book (minutes)")
     parser.add_argument("--in-place", action="store_true", help="with --build: run make in the project, not on copies")
     parser.add_argument("--scale", action="store_true", help="also the scale study at 20, 50, 100, 200 and all modes")
@@ -87,11 +87,13 @@ def main(argv=None) -> int:
     if not args.no_table:
         repeat = 3 if args.quick else args.repeat
         slicot = ("building",) if args.quick else tuple(cases.SLICOT_MODELS)
-        rows, accuracy = cases.run_all(repeat=repeat, slicot=slicot, n_frequencies=200 if args.quick else 2000)
+        quick = dict(n_frequencies=200, min_sample_s=0.02, frequency_repeat=3) if args.quick else {}
+        rows, accuracy = cases.run_all(repeat=repeat, slicot=slicot, **quick)
         table = pd.DataFrame(rows, columns=["name", "ours_s", "reference_s", "ratio", "max_rel_diff"])
         path = io.write_table(table, "bench")
         io.write_table(pd.DataFrame(accuracy), "bench_accuracy")
-        io.write_table(machine, "bench_environment")
+        seconds = pd.DataFrame({"item": ["seconds"], "value": [f"{time.perf_counter() - start:.1f}"]})
+        io.write_table(pd.concat([machine, seconds], ignore_index=True), "bench_environment")
         with pd.option_context("display.width", 200, "display.max_colwidth", 110):
             print(table.to_string(index=False))
         print(f"wrote {path}")

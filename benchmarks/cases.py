@@ -37,7 +37,7 @@ from acsr_core import balancing, pipeline
 from acsr_core.frequency import frequency_response, response_and_route
 from acsr_core.study import load
 
-from .timing import side_by_side
+from .timing import MIN_SAMPLE_S, side_by_side
 
 SLICOT_DIR = Path(__file__).resolve().parent.parent / "tests" / "data" / "slicot"
 
@@ -97,11 +97,11 @@ def _row(name, timing, max_rel_diff):
     }
 
 
-def hsv_case(name, sys, stored=None, repeat=7):
+def hsv_case(name, sys, stored=None, repeat=7, min_sample_s=MIN_SAMPLE_S):
     """Hankel singular values: a bench row and an accuracy row (ours and python-control against ``stored``)."""
     ours = balancing.hankel_singular_values(sys)
     ref = np.sort(np.real(np.asarray(control.hsvd(sys))))[::-1]  # complex for CDplayer (sqrt of eigenvalues of P Q < 0)
-    timing = side_by_side(lambda: balancing.hankel_singular_values(sys), lambda: control.hsvd(sys), repeat)
+    timing = side_by_side(lambda: balancing.hankel_singular_values(sys), lambda: control.hsvd(sys), repeat, min_sample_s)
     against = stored if stored is not None else ref
     accuracy = {
         "name": name,
@@ -113,12 +113,12 @@ def hsv_case(name, sys, stored=None, repeat=7):
     return _row(f"Hankel singular values: {name} ({sys.nstates} states)", timing, band_rel_diff(ours, against)), accuracy
 
 
-def balred_case(name, sys, r, omegas, repeat=7):
+def balred_case(name, sys, r, omegas, repeat=7, min_sample_s=MIN_SAMPLE_S):
     """Balanced truncation to order ``r``: ours against ``control.balred(method="truncate")``."""
     ours = balancing.balanced_truncation(sys, r)[0]
     ref = control.balred(sys, r, method="truncate")
     timing = side_by_side(
-        lambda: balancing.balanced_truncation(sys, r), lambda: control.balred(sys, r, method="truncate"), repeat
+        lambda: balancing.balanced_truncation(sys, r), lambda: control.balred(sys, r, method="truncate"), repeat, min_sample_s
     )
     return _row(f"balanced truncation to r = {r}: {name} ({sys.nstates} states)", timing, response_rel_diff(ours, ref, omegas))
 
@@ -128,12 +128,13 @@ def _control_response(sys, omegas):
     return np.moveaxis(np.asarray(resp.complex).reshape(sys.noutputs, sys.ninputs, -1), -1, 0)
 
 
-def frequency_case(label, sys, omegas, method="auto", repeat=9):
+def frequency_case(label, sys, omegas, method="auto", repeat=9, min_sample_s=MIN_SAMPLE_S):
     """Frequency response at every output and input: ours (``method``) against ``control.frequency_response``."""
     ours, route = response_and_route(sys, omegas, method)
     ref = _control_response(sys, omegas)
     diff = float(np.max(np.abs(ours - ref)) / np.max(np.abs(ref)))
-    timing = side_by_side(lambda: frequency_response(sys, omegas, method), lambda: control.frequency_response(sys, omegas), repeat)
+    timing = side_by_side(lambda: frequency_response(sys, omegas, method), lambda: control.frequency_response(sys, omegas), repeat,
+                          min_sample_s)
     name = (
         f"frequency response: {label} ({sys.nstates} states, {sys.noutputs} x {sys.ninputs}, "
         f"{omegas.size} frequencies) [{method}: {route}]"
@@ -154,32 +155,37 @@ def order_search_case(repeat=5):
     return _row(f"order search r = 1..{n}, set I (prepare + order_search; goal 1 s)", timing, float("nan"))
 
 
-def run_all(repeat=7, slicot=tuple(SLICOT_MODELS), n_frequencies=2000, log=print):
-    """Every case; returns ``(bench rows, accuracy rows)``."""
+def run_all(repeat=7, slicot=tuple(SLICOT_MODELS), n_frequencies=2000, min_sample_s=MIN_SAMPLE_S, frequency_repeat=None, log=print):
+    """Every case; returns ``(bench rows, accuracy rows)``.
+
+    A sample lasts at least ``min_sample_s``; the frequency responses, whose
+    ratio is the noisiest, take ``frequency_repeat`` samples (default ``max(repeat, 9)``).
+    """
+    frequency_repeat = max(repeat, 9) if frequency_repeat is None else frequency_repeat
     rows, accuracy = [], []
     plant, nodes, pipe = set_I_pipeline()
     flexible = pipe.flexible
     log(f"Hankel singular values and truncation: flexible model of set I ({flexible.nstates} states)")
-    row, acc = hsv_case("flexible model, set I", flexible, None, repeat)
+    row, acc = hsv_case("flexible model, set I", flexible, None, repeat, min_sample_s)
     rows.append(row)
     accuracy.append(acc)
-    rows.append(balred_case("flexible model, set I", flexible, FLEXIBLE_ORDER, np.linspace(0.05, 20.0, 400), repeat))
+    rows.append(balred_case("flexible model, set I", flexible, FLEXIBLE_ORDER, np.linspace(0.05, 20.0, 400), repeat, min_sample_s))
     for name in slicot:
         sys, stored, w = slicot_model(name)
         log(f"Hankel singular values and truncation: SLICOT {name} ({sys.nstates} states)")
-        row, acc = hsv_case(f"SLICOT {name}", sys, stored, repeat)
+        row, acc = hsv_case(f"SLICOT {name}", sys, stored, repeat, min_sample_s)
         rows.append(row)
         accuracy.append(acc)
-        rows.append(balred_case(f"SLICOT {name}", sys, SLICOT_MODELS[name], w, repeat))
+        rows.append(balred_case(f"SLICOT {name}", sys, SLICOT_MODELS[name], w, repeat, min_sample_s))
     omegas = np.linspace(0.05, 20.0, n_frequencies)
     log("frequency responses")
-    rows.append(frequency_case("full plant", plant, omegas, "auto", max(repeat, 9)))
-    rows.append(frequency_case("full plant, previous route", plant, omegas, "direct", repeat))
+    rows.append(frequency_case("full plant", plant, omegas, "auto", frequency_repeat, min_sample_s))
+    rows.append(frequency_case("full plant, previous route", plant, omegas, "direct", repeat, min_sample_s))
     search = pipeline.order_search(pipe)
     stable = [o for o in search if o.stable]
     if stable:
         loop = stable[0].closed_loop
-        rows.append(frequency_case(f"closed loop, set I, r = {stable[0].order}", loop, omegas, "auto", max(repeat, 9)))
+        rows.append(frequency_case(f"closed loop, set I, r = {stable[0].order}", loop, omegas, "auto", frequency_repeat, min_sample_s))
     log("order search")
     rows.append(order_search_case(max(3, repeat // 2 + 2) if repeat > 3 else 1))  # about 1 s a sample: one in the quick run
     return rows, accuracy

@@ -53,15 +53,22 @@ def side_by_side(ours, reference=None, repeat: int = 7, min_sample_s: float = MI
     loop count that makes one sample last ``min_sample_s``; then ``repeat``
     samples of each, interleaved. The ratio is the median over the samples of
     ``reference / ours`` (pairs taken in the same round), so a slow spell of
-    the machine affects both sides of a pair. With ``reference=None`` only
+    the machine affects both sides of a pair. The objects alive at the start are
+    frozen (:func:`gc.freeze`), so the collection before each sample costs
+    microseconds, not the tenth of a second a full heap takes. With ``reference=None`` only
     ours is timed and the reference time and ratio are ``nan``.
     """
-    sides = [(ours, _number(ours, min_sample_s), [])]
-    if reference is not None:
-        sides.append((reference, _number(reference, min_sample_s), []))
-    for i in range(repeat):
-        for fn, number, into in sides if i % 2 == 0 else sides[::-1]:
-            into.append(_sample(fn, number))
+    gc.collect()
+    gc.freeze()  # what exists now is never garbage: each sample's collection then walks only the new objects
+    try:
+        sides = [(ours, _number(ours, min_sample_s), [])]
+        if reference is not None:
+            sides.append((reference, _number(reference, min_sample_s), []))
+        for i in range(repeat):
+            for fn, number, into in sides if i % 2 == 0 else sides[::-1]:
+                into.append(_sample(fn, number))
+    finally:
+        gc.unfreeze()
     t_ours = np.asarray(sides[0][2])
     if reference is None:
         return Timing(float(np.median(t_ours)), float("nan"), float("nan"), repeat)

@@ -1,5 +1,6 @@
 """The benchmark code runs, on tiny sizes (no timing is asserted: timings depend on the machine)."""
 
+import gc
 import math
 import sys
 from pathlib import Path
@@ -32,6 +33,16 @@ def test_side_by_side_counts_and_ratio():
     assert t.ours_s > 0 and t.reference_s > 0 and t.ratio > 0
     alone = timing.side_by_side(a, None, repeat=2, min_sample_s=0.0)
     assert math.isnan(alone.reference_s) and math.isnan(alone.ratio)
+    assert gc.get_freeze_count() == 0  # the heap frozen for the samples is unfrozen after
+
+
+def test_side_by_side_unfreezes_the_heap_when_a_call_fails():
+    def fails():
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        timing.side_by_side(fails, None, repeat=1)
+    assert gc.get_freeze_count() == 0
 
 
 def test_slicot_models_are_dense_float64():
@@ -63,7 +74,9 @@ def test_main_quick_writes_the_tables(tmp_path, monkeypatch):
 
     bench = pd.read_csv(tmp_path / "bench.csv")
     assert list(bench.columns) == ["name", "ours_s", "reference_s", "ratio", "max_rel_diff"]
-    assert len(bench) >= 6 and (tmp_path / "bench_environment.csv").is_file()
+    assert len(bench) >= 6
+    machine = pd.read_csv(tmp_path / "bench_environment.csv").set_index("item").value
+    assert machine["suite"] == "quick" and float(machine["seconds"]) > 0  # the performance page states the suite's time
     assert "numpy" in set(environment().item)
     assert book_cache.bench_is_current(tmp_path, book_cache.code_key())  # the book build keeps these tables
     assert not book_cache.bench_is_current(tmp_path, "other code")
