@@ -12,6 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import run_chapter  # noqa: E402
+import run_notebooks  # noqa: E402
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
@@ -73,6 +74,9 @@ def test_runs_write_their_results_and_notebook_into_their_own_folder(runs):
     injected = [c for c in executed.cells if run_chapter.INJECTED in c.metadata.get("tags", [])]
     assert len(injected) == 1 and "order = 30" in injected[0].source
     assert any(c.get("outputs") for c in executed.cells if c.cell_type == "code"), "the saved notebook carries its outputs"
+    assert 0 < run_notebooks.cells_seconds(executed) < 600  # the time make chapter reports
+    with pytest.raises(ValueError, match="no recorded cell timings"):
+        run_notebooks.cells_seconds(nbformat.read(run_notebooks.NOTEBOOKS / "05_controller.ipynb", as_version=4))
     with np.load(controller / "models" / "controller_set_II.npz") as k:
         assert int(k["order"]) == 30
 

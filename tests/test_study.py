@@ -97,3 +97,29 @@ def test_paper_values_are_read_not_typed():
         data.paper_values("held out")
     uses = data.paper_values().use
     assert set(uses) == {"calibration", "prediction", "structure", "rule"}
+
+
+@pytest.mark.parametrize("display", [True, False])
+def test_glue_makes_myst_nbs_display_call(monkeypatch, display):
+    """``acsr_core.study.glue.glue`` displays what ``myst_nb.glue`` does, for text, numbers and tables."""
+    from myst_nb.ext import glue as reference
+
+    from acsr_core.study import glue as ours
+
+    calls = {"ours": [], "reference": []}
+    monkeypatch.setattr(ours, "ipy_display", lambda *a, **k: calls["ours"].append((a, k)))
+    monkeypatch.setattr(reference, "ipy_display", lambda *a, **k: calls["reference"].append((a, k)))
+    assert ours.GLUE_PREFIX == reference.GLUE_PREFIX
+    for value in ("0.27 g", 18, pd.DataFrame({"set": ["I"], "order": [26]})):
+        ours.glue("value", value, display=display)
+        reference.glue("value", value, display=display)
+    assert calls["ours"] == calls["reference"] and len(calls["ours"]) == 3
+
+
+def test_glue_imports_neither_myst_nb_nor_nbformat():
+    """The point of the module: a kernel that glues does not pay for nbformat's schema checkers."""
+    import subprocess
+    import sys
+
+    code = "import sys, acsr_core.study.glue; print(sorted(m for m in ('myst_nb', 'nbformat', 'jsonschema') if m in sys.modules))"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"

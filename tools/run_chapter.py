@@ -20,6 +20,7 @@ import io
 import os
 import re
 import sys
+import time
 import tokenize
 from dataclasses import dataclass
 from pathlib import Path
@@ -140,12 +141,15 @@ def main(argv: list[str]) -> int:
     try:
         values = parse_assignments(args.values)
         print(f"running {args.chapter} with {values or 'its defaults'} ...", flush=True)
+        start = time.perf_counter()
         folder = run(args.chapter, values, args.name)
+        wall = time.perf_counter() - start
     except (ValueError, RuntimeError) as error:
         print(error, file=sys.stderr)
         return 2 if isinstance(error, ValueError) else 1
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
-    print(f"done: {folder}\n  " + "\n  ".join(files))
+    cells = run_notebooks.cells_seconds(nbformat.read(folder / f"{Path(args.chapter).stem}.ipynb", as_version=4))
+    print(f"done in {wall:.1f} s, of which the cells {cells:.1f} s (the rest: the kernel's start): {folder}\n  " + "\n  ".join(files))
     return 0
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
+from datetime import datetime
 from pathlib import Path
 
 import nbformat
@@ -47,6 +48,20 @@ def execute(path: Path, timeout: int = 600, nb: nbformat.NotebookNode | None = N
             where = f"cell {index}" if index is not None else "a cell"
             raise RuntimeError(f"{path.name}: {where} failed\n{error}") from None
     return nb
+
+
+def cells_seconds(nb: nbformat.NotebookNode) -> float:
+    """Seconds from the first code cell's start to the last one's end, from the timings nbclient records in each cell."""
+    stamps = [cell.get("metadata", {}).get("execution", {}) for cell in nb.cells if cell.get("cell_type") == "code"]
+    starts = [s["iopub.execute_input"] for s in stamps if "iopub.execute_input" in s]
+    ends = [s["shell.execute_reply"] for s in stamps if "shell.execute_reply" in s]
+    if not starts or not ends:
+        raise ValueError("the notebook has no recorded cell timings (was it executed by nbclient?)")
+    return (max(map(_instant, ends)) - min(map(_instant, starts))).total_seconds()
+
+
+def _instant(stamp: str) -> datetime:
+    return datetime.fromisoformat(stamp.replace("Z", "+00:00"))
 
 
 def _has_error(cell) -> bool:

@@ -3,7 +3,7 @@
 On top of the algorithms (DESIGN.md, "Layers"): :class:`~acsr_core.study.context.Study` (one model and
 what every chapter needs of it, computed once), :mod:`.tables` (one function
 per results file), :mod:`.ledger` (the claims judged), :mod:`.health` (the
-identities checked), :mod:`.io` (writing ``results/``) and :mod:`.plots`.
+identities checked), :mod:`.io` (writing ``results/``), :mod:`.plots` and :mod:`.glue` (values into the pages).
 Only this layer writes files.
 """
 

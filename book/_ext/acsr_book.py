@@ -101,7 +101,7 @@ API_ORDER = (
     "robustness", "simulation", "search", "reductions", "controller_reduction", "reduction_for_control",
     "hhc", "controllers", "comparison",
     "units", "signals", "frequency",
-    "study", "study.context", "study.tables", "study.ledger", "study.health", "study.io", "study.plots",
+    "study", "study.context", "study.tables", "study.ledger", "study.health", "study.io", "study.plots", "study.glue",
 )
 
 
