@@ -58,6 +58,7 @@ from .units import harmonic_acceleration_in_g, to_physical
 
 __all__ = [
     "AXIS_TOLERANCE",
+    "SLOW_METHODS",
     "Nominal",
     "nominal",
     "controller_poles",
@@ -538,6 +539,10 @@ class Comparison:
     perturbations: Perturbations = field(repr=False)
 
 
+#: The methods whose evaluation takes longest (order-54 and order-40 controllers, redesigned at every tracked speed):
+#: :func:`compare` hands their jobs to the workers first, so that no long job is left running alone at the end.
+SLOW_METHODS = ("lqg", "hinf")
+
 #: State handed to the worker processes of :func:`compare` (set before they fork, cleared after).
 _SHARED: dict = {}
 
@@ -631,7 +636,10 @@ def compare(model, sets, omega0, F_z, methods=tuple(ctl.METHODS), accelerometer_
         _SHARED["problems"] = problems = {
             (label, kind): ctl.problem(model, sets[label], omega0, F_z, sensor_kind=kind, paper_order=order)
             for (label, kind), order in zip(keys, orders)}
-        results = _map(_evaluate, jobs, processes)
+        first = sorted(range(len(jobs)), key=lambda i: jobs[i][1] not in SLOW_METHODS)  # the longest jobs handed out first
+        results = [None] * len(jobs)
+        for i, result in zip(first, _map(_evaluate, [jobs[i] for i in first], processes)):
+            results[i] = result
     finally:
         _SHARED.clear()
     controllers = {job: _unpack(packed, problems[job[0], job[2]]) for job, (packed, _) in zip(jobs, results)

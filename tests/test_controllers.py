@@ -13,6 +13,7 @@ from functools import lru_cache
 
 import control as ct
 import numpy as np
+import pandas as pd
 import pytest
 
 from acsr_core import comparison, controllers, hhc
@@ -281,3 +282,14 @@ def test_bad_sensor_kind_and_hhc_parameters_are_refused():
         hhc.simulate(T, np.ones(3), hhc.harmonic_gain(T), 0.0, 5)
     with pytest.raises(ValueError, match="leakage"):
         hhc.lti_equivalent(T, 4.0, 0.1, 1.0, leakage=1.0)
+
+
+def test_compare_rows_do_not_depend_on_the_workers_or_their_order():
+    """``compare`` hands the slow methods out first; its rows come back in the jobs' order, the same with 1 or 2 workers."""
+    table, model, sets, pb = study()
+    options = dict(methods=("paper", "lqg", "hhc"), n_samples=4, seed=2002, speed_ratios=np.linspace(0.95, 1.05, 3),
+                   tracking_ratios=None)
+    one, two = (comparison.compare(model, {"I": sets["I"]}, pb.omega0, pb.F_z, processes=p, **options) for p in (1, 2))
+    assert [r["method"] for r in one.rows] == ["paper", "lqg", "hhc"]
+    frames = [comparison.table(c).drop(columns="design_seconds") for c in (one, two)]
+    pd.testing.assert_frame_equal(*frames, check_exact=True)
