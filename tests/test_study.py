@@ -123,3 +123,27 @@ def test_glue_imports_neither_myst_nb_nor_nbformat():
 
     code = "import sys, acsr_core.study.glue; print(sorted(m for m in ('myst_nb', 'nbformat', 'jsonschema') if m in sys.modules))"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+
+
+def test_frame_views_draw_every_element_once_in_every_view():
+    """The frame drawn as one segment collection per view: one segment per element, between its two nodes' coordinates."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from acsr_core.study import plots
+
+    frame = load().fe.frame
+    fig = plots.frame_views(frame, labels=False)
+    from matplotlib.collections import LineCollection
+
+    edges = [c for ax in fig.axes for c in ax.collections if isinstance(c, LineCollection)]
+    assert len(edges) == len(plots.VIEWS)  # plan, side and front
+    points = np.asarray(frame.coordinates)
+    for collection, (h, v) in zip(edges, plots.VIEWS.values()):
+        segments = np.asarray(collection.get_segments())
+        assert segments.shape == (len(frame.elements), 2, 2)
+        first = frame.elements[0].nodes
+        assert np.array_equal(segments[0], points[[frame.index(n) for n in first]][:, [h, v]])
+    plt.close(fig)

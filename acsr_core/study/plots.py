@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.collections import LineCollection
 
 from .. import units
 
@@ -40,10 +41,11 @@ def _view_axes(fig=None, rows: int = 1):
 
 
 def _edges(frame, points, ax, view, **style):
+    """Every element as a segment in one view, one artist for all (a line per element made the mode-shape figure take 15 s)."""
     h, v = VIEWS[view]
-    for element in frame.elements:
-        i, j = (frame.index(n) for n in element.nodes)
-        ax.plot(points[[i, j], h], points[[i, j], v], **style)
+    ends = np.array([[frame.index(n) for n in element.nodes] for element in frame.elements])
+    ax.add_collection(LineCollection(points[ends][:, :, [h, v]], **style))
+    ax.autoscale_view()
 
 
 def _runs(nodes) -> str:
