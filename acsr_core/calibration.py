@@ -35,6 +35,7 @@ Kammer, D. C. (1991), J. Guidance, Control, and Dynamics 14(2), 251-259.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -1335,8 +1336,6 @@ def _gearbox_sum_rules(t: Table1, mount_xy=None):
 
 def _vertices(weights, moments):
     """Vertices of ``{p >= 0 : weights @ p = moments}`` (``weights`` ``k x n``): every solution with ``k`` nonzeros."""
-    import itertools
-
     k, n = weights.shape
     out = []
     for idx in itertools.combinations(range(n), k):
@@ -1503,8 +1502,6 @@ def _symmetric_rank_facts(tg: Targets) -> str:
     c = numbering.CHOSEN
     corners = tuple(tg.second_highest)
     pool = sorted(set(tg.five_highest) | {c.mirror(n) for n in tg.five_highest})
-    import itertools
-
     for top in pool:
         for a, b in itertools.combinations([n for n in pool if n not in corners and n != top], 2):
             five = {top, *corners, a, b}
