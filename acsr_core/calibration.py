@@ -1335,19 +1335,22 @@ def _gearbox_sum_rules(t: Table1, mount_xy=None):
 
 
 def _vertices(weights, moments):
-    """Vertices of ``{p >= 0 : weights @ p = moments}`` (``weights`` ``k x n``): every solution with ``k`` nonzeros."""
+    """Vertices of ``{p >= 0 : weights @ p = moments}`` (``weights`` ``k x n``): every solution with ``k`` nonzeros.
+
+    All ``k``-subsets of the columns at once, in :func:`itertools.combinations` order: one batched determinant
+    and one batched solve (a loop over the subsets took 8 s of chapter 1a for ``k = 3``, ``n = 23`` at 61 ``S``).
+    Returns a ``(vertices, n)`` array.
+    """
     k, n = weights.shape
-    out = []
-    for idx in itertools.combinations(range(n), k):
-        A = weights[:, idx]
-        if abs(np.linalg.det(A)) < 1e-14 * np.abs(A).max() ** k:
-            continue
-        sol = np.linalg.solve(A, moments)
-        if np.all(sol >= -1e-15):
-            p = np.zeros(n)
-            p[list(idx)] = np.maximum(sol, 0.0)
-            out.append(p)
-    return np.array(out)
+    idx = np.array(list(itertools.combinations(range(n), k)), dtype=int).reshape(-1, k)
+    A = np.moveaxis(weights[:, idx], 0, 1)  # A[c] = weights[:, idx[c]]
+    regular = np.abs(np.linalg.det(A)) >= 1e-14 * np.abs(A).max(axis=(1, 2)) ** k
+    idx, A = idx[regular], A[regular]
+    sol = np.linalg.solve(A, np.broadcast_to(np.asarray(moments, dtype=float), (len(A), k))[..., None])[..., 0]
+    keep = np.all(sol >= -1e-15, axis=1)
+    vertices = np.zeros((int(keep.sum()), n))
+    np.put_along_axis(vertices, idx[keep], np.maximum(sol[keep], 0.0), axis=1)
+    return vertices
 
 
 def coupled_participation(model: CoupledModel):

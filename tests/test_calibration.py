@@ -286,3 +286,25 @@ def test_modal_feasibility_table():
 
 def test_pairing_rule_takes_the_rotation_modes_only():
     assert list(np.flatnonzero(updating.paper_table2().gearbox) + 1) == [2, 3]
+
+
+@pytest.mark.parametrize("k", [2, 3])
+def test_vertices_are_the_basic_feasible_solutions(k):
+    """``_vertices`` against its definition: each k-subset of columns solved alone, kept where non-negative."""
+    import itertools
+
+    rng = np.random.default_rng(k)
+    weights = np.vstack([np.ones(9), rng.uniform(0.5, 4.0, 9), rng.uniform(0.5, 4.0, 9) ** 2][:k])
+    moments = weights @ rng.dirichlet(np.ones(9))
+    expected = []
+    for idx in itertools.combinations(range(9), k):
+        sol = np.linalg.solve(weights[:, idx], moments)
+        if np.all(sol >= -1e-15):
+            p = np.zeros(9)
+            p[list(idx)] = np.maximum(sol, 0.0)
+            expected.append(p)
+    got = calibration._vertices(weights, moments)
+    assert got.shape == (len(expected), 9) and len(expected) > 0
+    np.testing.assert_array_equal(got, np.array(expected))
+    np.testing.assert_allclose(got @ weights.T, np.broadcast_to(moments, (len(got), k)), rtol=1e-10)
+    assert calibration._vertices(weights, -moments).shape == (0, 9)  # no non-negative solution
