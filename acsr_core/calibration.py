@@ -1319,7 +1319,7 @@ def ensemble(path=None) -> list:
 FEASIBILITY_MARGIN = 0.15
 
 
-def _gearbox_sum_rules(t: Table1, mount_xy=None):
+def _gearbox_sum_rules(t: Table1):
     """The exact moments of the gearbox-heave participation ``p_r = psi_G,r^2`` over the flexible coupled modes.
 
     With ``M`` diagonal (Eq. 1) and ``psi_r`` the ``M``-normalised eigenvectors,
@@ -1484,7 +1484,6 @@ def modal_feasibility(model: CoupledModel | None = None, tg: Targets | None = No
     xy = model.fuselage.xy[model.fuselage.rows(model.fuselage.mount_nodes)]
     ax2, ay2 = np.sum((xy[:, 0] - t.x_GB) ** 2), np.sum((xy[:, 1] - t.y_GB) ** 2)
     pitch_bound, roll_bound = t.K_i * ax2 / (t.I_GB * om[0] ** 2), t.K_i * ay2 / (t.I_GB * om[0] ** 2)
-    _, _, _, share = mode_table(model)
     add("gearbox heave share of mode 1 (17.3/rev)", "", "<= m_GB P2 / omega_1^2", heave_bound,
         float(t.m_GB * p_ours[0]), t.m_GB * p_ours[0] <= heave_bound + 1e-9,
         f"exact sum rule; pitch <= {pitch_bound:.3g}, roll <= {roll_bound:.3g} (rigid-roof frequencies over 17.3): "
@@ -1505,11 +1504,11 @@ def _symmetric_rank_facts(tg: Targets) -> str:
     c = numbering.CHOSEN
     corners = tuple(tg.second_highest)
     pool = sorted(set(tg.five_highest) | {c.mirror(n) for n in tg.five_highest})
-    for top in pool:
+    for top in (n for n in pool if n not in corners):
         for a, b in itertools.combinations([n for n in pool if n not in corners and n != top], 2):
             five = {top, *corners, a, b}
             # ties: a node in the five whose mirror partner has a lower number needs that partner in the five too
-            if any(c.mirror(n) < n and c.mirror(n) not in five for n in five) or top in corners:
+            if any(c.mirror(n) < n and c.mirror(n) not in five for n in five):
                 continue
             if len(five & set(tg.five_highest)) >= 4:
                 return "possible"

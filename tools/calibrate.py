@@ -139,6 +139,7 @@ def main(argv=None) -> int:
     if str(args.start) != "none":
         named = json.loads(Path(args.start).read_text())["parameters"]
         x_start = np.array([named[n] if n in named else p.start for n, p in zip(calibration.PARAMETER_NAMES, calibration.PARAMETERS)])
+
     def log(text):
         print(f"[{time.time() - t0:6.0f} s] {text}", flush=True)
 
