@@ -84,6 +84,20 @@ def test_the_cache_key_covers_the_package_the_data_and_the_lock():
     assert len(io.inputs_digest()) == 16
 
 
+def test_the_cache_key_covers_the_blas_threads(monkeypatch):
+    """Values computed with other BLAS threads differ in their last bits: they are stored under another key."""
+    io.inputs_digest.cache_clear()
+    try:
+        monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+        one = io.inputs_digest()
+        io.inputs_digest.cache_clear()
+        monkeypatch.delenv("OPENBLAS_NUM_THREADS")
+        assert io.inputs_digest() != one
+    finally:
+        monkeypatch.undo()
+        io.inputs_digest.cache_clear()
+
+
 def test_paper_values_are_read_not_typed():
     assert data.paper_value("baseline_peak") == 0.27
     assert data.paper_nodes("baseline_peak") == (33,)

@@ -137,11 +137,18 @@ def _write_npz(path: Path, arrays: dict) -> None:
 #: What the study's computations depend on: the package, the committed inputs and the environment.
 _INPUTS = (PROJECT_ROOT / "acsr_core", DATA_DIR, PROJECT_ROOT / "environment.lock")
 
+#: Settings that change the computed values' last bits (BLAS threads change the order of reductions), so part of the key.
+_SETTINGS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
 
 @lru_cache(maxsize=1)
 def inputs_digest() -> str:
-    """SHA-256 of every file the study's results depend on (``acsr_core/``, ``data/`` and the lock; names and bytes): the cache key."""
+    """SHA-256 of every file the study's results depend on (``acsr_core/``, ``data/`` and the lock; names and bytes)
+    and of the BLAS thread settings (:data:`_SETTINGS`): the cache key. A process run without ``make``'s one BLAS
+    thread then never stores values that a ``make`` build would read as its own."""
     digest = hashlib.sha256()
+    for name in _SETTINGS:
+        digest.update(f"{name}={os.environ.get(name, '')}\0".encode())
     for root in _INPUTS:
         paths = [root] if root.is_file() else sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
         for path in paths:
@@ -168,8 +175,9 @@ def cached(name: str, compute):
     """``compute()``, stored under the cache folder of the current :func:`inputs_digest` and read back from then on.
 
     Every process of a build (the chapters run in parallel) shares what one of
-    them computed first. The key is the digest of every input file, so an edit
-    of the package, the data or the lock starts a new folder (the old ones are
+    them computed first. The key is the digest of every input file and of the BLAS
+    thread settings, so an edit of the package, the data or the lock, or a run
+    with other BLAS threads, starts a new folder (the old ones are
     removed) and nothing computed from other inputs is ever read. Files are
     written atomically; a stored value is the computed one, bit for bit.
     """
