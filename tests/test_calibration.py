@@ -204,8 +204,7 @@ def test_implied_mount_damping_is_below_table1():
     model = updating.study_plant()
     implied = calibration.implied_mount_damping(model)
     assert list(implied["mode"]) == [2, 3]  # the gearbox rotation modes (pairing rule of acsr_core.updating)
-    rotation = implied
-    assert np.all(rotation["C_i_pure_mount"] < table1().C_i)
+    assert np.all(implied["C_i_pure_mount"] < table1().C_i)
 
 
 # --- the committed frame meets the targets claimed met ------------------------------------------
