@@ -144,7 +144,7 @@ _SETTINGS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
 @lru_cache(maxsize=1)
 def inputs_digest() -> str:
     """SHA-256 of every file the study's results depend on (``acsr_core/``, ``data/`` and the lock; names and bytes)
-    and of the BLAS thread settings (:data:`_SETTINGS`): the cache key. A process run without ``make``'s one BLAS
+    and of the BLAS thread settings (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``): the cache key. A process run without ``make``'s one BLAS
     thread then never stores values that a ``make`` build would read as its own."""
     digest = hashlib.sha256()
     for name in _SETTINGS:
