@@ -45,7 +45,7 @@ def book(tmp_path, monkeypatch):
 
 
 def _run(book: Path, results: Path) -> dict:
-    outcomes = book_cache.run(book_cache.pages(book), results, book.parent / "cache", jobs=2, log=lambda *a, **k: None)
+    outcomes = book_cache.run(book_cache.pages(book), results, book.parent / "cache", jobs=2, log=lambda *a, **k: None, warm=())
     return {o.docname: o.status for o in outcomes}
 
 
@@ -81,7 +81,7 @@ def test_a_page_runs_again_exactly_when_an_input_changed(book, tmp_path, monkeyp
     # a's record no longer matches its inputs, and a fails on them: myst-nb must find no record to render
     monkeypatch.setattr(book_cache, "code_key", lambda: "yet other code")
     monkeypatch.setenv("TINY_FAIL", "1")
-    outcomes = book_cache.run(book_cache.pages(book), results, cache, jobs=2, log=lambda *a, **k: None)
+    outcomes = book_cache.run(book_cache.pages(book), results, cache, jobs=2, log=lambda *a, **k: None, warm=())
     failed = next(o for o in outcomes if o.docname == "a")
     assert failed.status == "failed" and "AssertionError" in failed.error
     with pytest.raises(KeyError):

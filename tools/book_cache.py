@@ -33,10 +33,7 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-# jsonschema (under nbformat, myst-nb and jupyter-cache) imports its optional checker of the "iri"
-# format, rfc3987-syntax, which compiles an Earley grammar on import: 6-9 s in every process that
-# reads a notebook. No schema validated here (the notebook format's) uses that format: leave it out.
-sys.modules.setdefault("rfc3987_syntax", None)
+import warm_kernel  # first: it keeps jsonschema's slowest import out of every process that reads a notebook
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -44,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: benchmarks (chapter 13 imports ``benchmarks.scale``; the performance page shows their
 #: output), the SLICOT models they read, the environment (the lock) and this machinery.
 CODE = ("acsr_core", "data", "benchmarks", "tests/data", "environment.lock", "pyproject.toml",
-        "tools/book_cache.py", "tools/run_notebooks.py")
+        "tools/book_cache.py", "tools/run_notebooks.py", "tools/warm_kernel.py")
 
 #: The quick benchmark's tables (``python -m benchmarks --quick``), which the build writes when
 #: they are missing or were measured on other code.
@@ -153,15 +150,17 @@ def _copy(source: Path, target: Path) -> None:
     os.replace(tmp, target)
 
 
+#: Set in every worker before it imports anything: one BLAS thread, as ``make`` sets it (the results are bit-for-bit repeatable).
+THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
 def _execute(path: str, nb_json: str, results: str, timeout: int):
     """In a worker process: execute a page with ``ACSR_RESULTS=results``; (executed notebook or None, seconds, error)."""
     import nbformat
-    import run_notebooks
 
-    os.environ.update(ACSR_RESULTS=results, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     start = time.perf_counter()
     try:
-        nb = run_notebooks.execute(Path(path), timeout, nb=nbformat.reads(nb_json, as_version=4))
+        nb = warm_kernel.execute(Path(path), nbformat.reads(nb_json, as_version=4), timeout, {"ACSR_RESULTS": results})
     except Exception as error:  # a failing cell, a kernel that died, a time-out: reported, never cached
         return None, time.perf_counter() - start, str(error)
     return nbformat.writes(nb), time.perf_counter() - start, ""
@@ -170,7 +169,7 @@ def _execute(path: str, nb_json: str, results: str, timeout: int):
 def _quick_benchmark(results: str):
     """In a worker process: ``python -m benchmarks --quick`` into ``results``; (None, seconds, error)."""
     start = time.perf_counter()
-    env = {**os.environ, "ACSR_RESULTS": results, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, **THREADS, "ACSR_RESULTS": results}
     done = subprocess.run([sys.executable, "-m", "benchmarks", "--quick"], cwd=ROOT, env=env, capture_output=True, text=True)
     return None, time.perf_counter() - start, (done.stdout + done.stderr)[-3000:] if done.returncode else ""
 
@@ -195,13 +194,15 @@ def _stored(page: Page, executed):
     return stored
 
 
-def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, timeout: int = 900, log=print) -> list[Outcome]:
+def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, timeout: int = 900, log=print,
+        warm=warm_kernel.WARM) -> list[Outcome]:
     """Bring every page's record in the cache at ``cache_path`` up to date and its results files into ``results``.
 
     A page whose record matches its key (:func:`page_key`) has its files copied back; every
     other page is executed, ``jobs`` at a time, longest first (by its last run), and cached if
-    it succeeded. If a page reads the quick benchmark's tables and they are not current
-    (:func:`bench_is_current`), the benchmark runs first. One line per page is logged.
+    it succeeded. The pages run on kernels forked from ``jobs`` fresh worker processes that have
+    imported ``warm`` (:mod:`warm_kernel`). If a page reads the quick benchmark's tables and they
+    are not current (:func:`bench_is_current`), the benchmark runs first. One line per page is logged.
     """
     import nbformat
     from jupyter_cache import get_cache
@@ -256,7 +257,8 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         return record.data.get("execution_seconds", 0.0) if record is not None else 0.0
 
     with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
-            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("fork")) as pool:
+            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=warm_kernel.warm,
+                                initargs=(warm, THREADS)) as pool:
         if after_bench and not bench_is_current(results, code):
             running[pool.submit(_quick_benchmark, str(results))] = None
         else:

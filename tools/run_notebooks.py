@@ -27,16 +27,17 @@ from traitlets.config import Config
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
 
-def execute(path: Path, timeout: int = 600, nb: nbformat.NotebookNode | None = None) -> nbformat.NotebookNode:
+def execute(path: Path, timeout: int = 600, nb: nbformat.NotebookNode | None = None, km=None) -> nbformat.NotebookNode:
     """Execute one notebook (``nb``, else the file ``path``) in ``path``'s folder; raise ``RuntimeError`` naming the failing cell.
 
     The kernel talks to its client over local sockets (IPC) in a folder of its own, not over TCP:
-    no network port, and no "running over TCP without encryption" warning.
+    no network port, and no "running over TCP without encryption" warning. ``km``: the manager of
+    a kernel already running (:mod:`warm_kernel`); without it, a kernel is started and stopped.
     """
     nb = nbformat.read(path, as_version=4) if nb is None else nb
     with tempfile.TemporaryDirectory(prefix="acsr-kernel-") as sockets:
         config = Config({"KernelManager": {"transport": "ipc", "ip": f"{sockets}/kernel"}})
-        client = NotebookClient(nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}},
+        client = NotebookClient(nb, km=km, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}},
                                 config=config)
         try:
             client.execute()
