@@ -79,6 +79,29 @@ def test_the_disk_cache_returns_the_computed_value_and_is_keyed_on_the_inputs(st
     assert calls == [1, 2] and not (tmp_path / digest).exists()
 
 
+def test_a_shared_value_is_computed_once_per_build_and_keyed_on_the_study(study, tmp_path, monkeypatch):
+    """Study.shared: a second Study on the same key (another chapter's process) reads the first one's value; other keys do not."""
+    monkeypatch.setenv("ACSR_CACHE", str(tmp_path))
+    calls = []
+    same = Study(study.model, study.fe, update=study.update, cache_key="probe_key")
+    other = Study(study.model, study.fe, update=study.update, cache_key="other_key")
+    unkeyed = Study(study.model, study.fe, update=study.update)
+    assert same.shared("value", lambda: calls.append("same") or [1]) == [1]
+    again = Study(study.model, study.fe, update=study.update, cache_key="probe_key")
+    assert again.shared("value", lambda: calls.append("again") or [2]) == [1]  # read from disk, not computed
+    assert other.shared("value", lambda: calls.append("other") or [3]) == [3]
+    assert unkeyed.shared("value", lambda: calls.append("unkeyed") or [4]) == [4]
+    assert calls == ["same", "other", "unkeyed"] and not list(tmp_path.glob("*/value.pkl"))
+    assert sorted(p.name for p in tmp_path.glob("*/*.pkl")) == ["value_other_key.pkl", "value_probe_key.pkl"]
+
+
+def test_the_default_disk_margin_is_shared_and_equals_the_computed_one(study):
+    dm = tables.disk_margin(study, "II")
+    assert tables.disk_margin(study, study.nodes("II")) is dm  # a set by name or by nodes: one value
+    fresh = tables._disk_margin(study, "II", None, None)
+    assert fresh.alpha == dm.alpha and np.array_equal(fresh.alpha_omega, dm.alpha_omega)
+
+
 def test_the_cache_key_covers_the_package_the_data_and_the_lock():
     assert {p.name for p in io._INPUTS} == {"acsr_core", "data", "environment.lock"}
     assert len(io.inputs_digest()) == 16

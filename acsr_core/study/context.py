@@ -136,6 +136,17 @@ class Study:
             self._memo[key] = compute()
         return self._memo[key]
 
+    def shared(self, name: str, compute):
+        """:meth:`memo`, and with a cache key also stored on disk under it (:func:`acsr_core.study.io.cached`).
+
+        Every process of a build that asks this study for ``name`` then gets
+        what the first one computed. ``name`` must say everything the value
+        depends on besides the study's key.
+        """
+        if self.cache_key is None:
+            return self.memo(name, compute)
+        return self.memo(name, lambda: io.cached(f"{name}_{self.cache_key}", compute))
+
     def nodes(self, sensor_set) -> tuple:
         """Sensor nodes of a set name (``"I"``, ``"II"``, ``"III"``) or of a sequence of nodes."""
         if isinstance(sensor_set, str):

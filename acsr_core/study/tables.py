@@ -519,7 +519,18 @@ def robustness_speed_summary(study: Study, sweep: pd.DataFrame | None = None, **
 
 
 def disk_margin(study: Study, sensor_set="I", result=None, on=None) -> robustness.DiskMargin:
-    """The input disk margin of a set's controller (default: at its smallest stable order) on its flexible part, or on ``on``."""
+    """The input disk margin of a set's controller (default: at its smallest stable order) on its flexible part, or on ``on``.
+
+    The default loop's margin is computed once per study and build (:meth:`~acsr_core.study.context.Study.shared`):
+    chapters 9, 11 and 12 all ask for it.
+    """
+    if result is None and on is None:
+        nodes = study.nodes(sensor_set)
+        return study.shared(f"disk_margin_{'-'.join(map(str, nodes))}", lambda: _disk_margin(study, nodes, None, None))
+    return _disk_margin(study, sensor_set, result, on)
+
+
+def _disk_margin(study: Study, sensor_set, result, on) -> robustness.DiskMargin:
     pipe = study.pipeline(sensor_set)
     result = study.set_study(sensor_set).result if result is None else result
     flex = pipe.decoupled.flexible
@@ -530,10 +541,14 @@ def disk_margin(study: Study, sensor_set="I", result=None, on=None) -> robustnes
 def monte_carlo(study: Study, n_samples: int = 200, seed: int = 2002, frequency_spread: float = 0.02,
                 damping_range=(0.5, 2.0)) -> robustness.MonteCarlo:
     """Every set's controller closed on the same seeded perturbed plants (:func:`acsr_core.robustness.monte_carlo_stability`)."""
-    key = ("monte_carlo", n_samples, seed, frequency_spread, tuple(damping_range))
-    controllers = {k: (study.set_study(k).result.design.K, study.pipeline(k).sensors) for k in SETS}
-    return study.memo(key, lambda: robustness.monte_carlo_stability(study.model, controllers, n_samples, seed, frequency_spread,
-                                                                    damping_range))
+    sets = "_".join("-".join(map(str, study.nodes(k))) for k in SETS)
+    name = f"monte_carlo_{sets}_{n_samples}_{seed}_{frequency_spread!r}_{damping_range[0]!r}-{damping_range[1]!r}"
+
+    def compute():
+        controllers = {k: (study.set_study(k).result.design.K, study.pipeline(k).sensors) for k in SETS}
+        return robustness.monte_carlo_stability(study.model, controllers, n_samples, seed, frequency_spread, damping_range)
+
+    return study.shared(name, compute)  # chapters 9 and 12 both ask for it
 
 
 def monte_carlo_table(study: Study, n_samples: int = 200, seed: int = 2002, frequency_spread: float = 0.02,
