@@ -8,6 +8,8 @@ import json
 import os
 import shutil
 import sys
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import nbformat
@@ -17,6 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import book_cache  # noqa: E402
 import run_notebooks  # noqa: E402
+import warm_kernel  # noqa: E402
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 BOOK = ROOT / "book"
@@ -89,6 +92,48 @@ def test_kernel_is_the_environments_own(tmp_path):
     nbformat.write(nb, path)
     out = run_notebooks.execute(path).cells[0].outputs[0]["text"].strip()
     assert Path(out).resolve() == Path(sys.prefix).resolve()
+
+
+def _notebook(path: Path, *sources: str) -> nbformat.NotebookNode:
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in sources])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, path)
+    return nbformat.read(path, as_version=4)
+
+
+def _outputs(nb) -> list:
+    return [json.loads(json.dumps(cell.outputs, sort_keys=True)) for cell in nb.cells]
+
+
+@pytest.mark.slow
+def test_a_forked_kernel_runs_a_page_as_a_launched_one(tmp_path, monkeypatch):
+    """warm_kernel: a launched kernel's outputs (text, a figure, a table), folder, sys.path and environment; no page sees another's state."""
+    path = tmp_path / "page.ipynb"
+    cells = ("import os, sys\nprint(os.getcwd(), os.environ.get('ACSR_PROBE'), [p for p in sys.path if 'tools' in p])",
+             "import matplotlib.pyplot as plt\nimport numpy as np\nplt.plot(np.arange(5) ** 2)\nplt.show()",
+             "import pandas as pd\npd.DataFrame({'a': [1.5, 2.0]}).style.format(precision=1).hide().to_html(table_uuid='t')",
+             "print(hasattr(np, 'left_by_a_page'))\nnp.left_by_a_page = True")
+    monkeypatch.setenv("ACSR_PROBE", "set")
+    launched = run_notebooks.execute(path, nb=_notebook(path, *cells))
+    monkeypatch.delenv("ACSR_PROBE")
+    broken = _notebook(tmp_path / "broken.ipynb", "x = 1", "1 / 0")
+    # as in book_cache.run: a fresh worker, warmed once, runs one page after another
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=warm_kernel.warm,
+                             initargs=(("numpy", "matplotlib.pyplot", "pandas"),)) as worker:
+        forked = [worker.submit(warm_kernel.execute, path, _notebook(path, *cells), 60, {"ACSR_PROBE": "set"}).result() for _ in range(2)]
+        with pytest.raises(RuntimeError, match=r"broken.ipynb: cell 1 failed(.|\n)*ZeroDivisionError"):
+            worker.submit(warm_kernel.execute, tmp_path / "broken.ipynb", broken, 60, {}).result()
+    assert _outputs(forked[0]) == _outputs(launched) == _outputs(forked[1])  # the second page does not see the first's numpy
+    assert launched.cells[0].outputs[0]["text"] == f"{tmp_path} set []\n" and "image/png" in launched.cells[1].outputs[0]["data"]
+    assert launched.cells[3].outputs[0]["text"] == "False\n"
+
+
+def test_warming_a_process_that_has_imported_matplotlib_is_refused(monkeypatch):
+    """Its figures would not reach the page: matplotlib chose its backend before the kernel's was set."""
+    pytest.importorskip("matplotlib")
+    monkeypatch.delenv("MPLBACKEND", raising=False)
+    with pytest.raises(RuntimeError, match="matplotlib is already imported"):
+        warm_kernel.warm(())
 
 
 def test_a_failing_cell_is_named(tmp_path):

@@ -38,6 +38,9 @@ WARM = ("numpy", "scipy.linalg", "scipy.signal", "pandas", "matplotlib.pyplot", 
 #: The kernel's and the client's own modules, imported by :func:`warm` whatever the pages import.
 MACHINERY = ("ipykernel.kernelapp", "nbclient", "run_notebooks")
 
+#: The backend a kernel's matplotlib starts with (ipykernel's default, where ``MPLBACKEND`` is not set).
+INLINE = "module://matplotlib_inline.backend_inline"
+
 _KERNEL_PATH: list[str] = []  # a launched interpreter's sys.path, found by warm()
 
 
@@ -49,7 +52,9 @@ def warm(modules=WARM, env: dict[str, str] | None = None) -> None:
     """
     os.environ.update(env or {})
     # ipykernel sets this default before the kernel imports anything; matplotlib reads it once, on import
-    os.environ.setdefault("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    if "matplotlib" in sys.modules and os.environ.get("MPLBACKEND") != INLINE:
+        raise RuntimeError("warm_kernel.warm: matplotlib is already imported without the kernel's backend; call it in a fresh process")
+    os.environ.setdefault("MPLBACKEND", INLINE)
     for name in (*MACHINERY, *modules):
         importlib.import_module(name)
     launched = subprocess.run([sys.executable, "-c", "import sys; print(sys.path[1:])"], capture_output=True, text=True, check=True)
