@@ -34,4 +34,11 @@ parts:
       - file: notebooks/98_numerical_health
       - file: performance
       - file: api
+        sections:
+          - file: api/model
+          - file: api/reduction
+          - file: api/control
+          - file: api/beyond
+          - file: api/numerics
+          - file: api/study
       - file: references

@@ -93,3 +93,19 @@ def test_offline_check_catches_an_external_script(tmp_path):
     (tmp_path / "s.css").write_text("@font-face { src: url('https://fonts.example.org/a.woff2'); }")
     problems = check_offline.external_loads(tmp_path)
     assert len(problems) == 3, problems
+
+
+def test_every_module_is_on_exactly_one_api_page():
+    """The API reference's pages (book/_ext/acsr_book.API_PAGES) document each acsr_core module once, the unlisted ones on the last page."""
+    import pkgutil
+
+    import acsr_core
+
+    sys.path.insert(0, str(ROOT / "book" / "_ext"))
+    import acsr_book
+
+    pages = [name for page in acsr_book.API_PAGES for name in acsr_book.api_modules(page)]
+    found = {m.name for m in pkgutil.walk_packages(acsr_core.__path__, "acsr_core.") if not m.name.split(".")[-1].startswith("_")}
+    assert sorted(pages) == sorted(found) and len(pages) == len(set(pages))
+    with pytest.raises(Exception, match="unknown page 'nowhere'"):
+        acsr_book.api_modules("nowhere")

@@ -8,7 +8,9 @@ Runs the ``jupyter-book build`` command line (every option means what it means t
    are used); the others run ``$BOOK_JOBS`` at a time (default 2), one line each. Sphinx then
    renders every page from that cache (``nb_execution_mode: cache``) and executes nothing.
    A failed page fails the build before Sphinx starts.
-2. Sphinx reads and writes in ``$BOOK_JOBS`` processes and prints only its warnings.
+2. Sphinx reads and writes in ``$BOOK_JOBS`` processes and prints only its warnings. Its chunks of
+   documents are interleaved, not runs of adjacent names: the API reference's pages, which take
+   most of the reading, are then read in parallel.
 3. If nothing the book is built from changed since the last successful build (the pages'
    inputs, every file of the book and of ``tools/``, the options, and the results files that
    build produced), the book is up to date and nothing runs.
@@ -54,7 +56,16 @@ def up_to_date(stamp: dict, key: str, results: Path, html: Path) -> bool:
 def sphinx(argv: list[str], cache: Path, jobs: int) -> int:
     """``jupyter-book build`` with Sphinx in ``jobs`` processes, quiet, rendering the pages from ``cache``."""
     import jupyter_book.sphinx
+    import sphinx.builders
     from jupyter_book.cli.main import main
+    from sphinx.util.parallel import make_chunks
+
+    def interleaved_chunks(docnames, nproc, maxbatch=10):
+        """Sphinx's number of chunks, each taking every n-th document: the API pages (adjacent names) go to different processes."""
+        n = len(make_chunks(docnames, nproc, maxbatch))
+        return [list(docnames[i::n]) for i in range(n)]
+
+    sphinx.builders.make_chunks = interleaved_chunks  # the reading and the writing both chunk with it
 
     original = jupyter_book.sphinx.build_sphinx
 

@@ -5,11 +5,12 @@
   written ``results/`` (also when Sphinx reads in parallel), by
   :func:`acsr_core.study.ledger.ledger`; this extension writes the table to
   ``results/claims.csv``.
-- Directive ``acsr-api``: the API reference of every ``acsr_core`` module, in
-  the order the paper applies them (:data:`API_ORDER`). It lists the
-  package's modules at build time (``pkgutil``, the ``study`` subpackage
-  included) and documents each with ``automodule``, so a module added later
-  appears (after the listed ones) with no edit here.
+- Directive ``acsr-api PAGE``: one page of the API reference of the
+  ``acsr_core`` modules, in the order the paper applies them
+  (:data:`API_PAGES`). It lists the package's modules at build time
+  (``pkgutil``, the ``study`` subpackage included) and documents each with
+  ``automodule``, so a module added later appears (on the last page) with no
+  edit here.
 - Directive ``acsr-summary`` (the first page): what holds, as a figure of every
   claim (ours against the paper's number, coloured by status) and three
   sentences (:func:`acsr_core.study.tables.summary_sentences`). Like the ledger
@@ -91,36 +92,43 @@ def _render_ledger(app, doctree, docname):
         node.replace_self(nodes.raw("", _ledger_html(claims), format="html"))
 
 
-#: The API page's order: the paper's pipeline (model, decoupling, balancing, factorisation, rejection, closed loop,
-#: sensors), then beyond the paper, the numerics, and the study layer. Modules not listed follow, by name.
-API_ORDER = (
-    "parameters", "data", "structure", "numbering", "coupled", "updating",
-    "decoupling", "balancing", "modal", "fidelity",
-    "factorization", "rejection", "closedloop", "pipeline", "openloop",
-    "sensors", "calibration",
-    "robustness", "simulation", "search", "reductions", "controller_reduction", "reduction_for_control",
-    "hhc", "controllers", "comparison",
-    "units", "signals", "frequency",
-    "study", "study.context", "study.tables", "study.ledger", "study.health", "study.io", "study.plots", "study.glue",
-)
+#: The API reference, one page per layer, in the order the paper applies them: the model, the reduction, the
+#: controller, the sensors (then beyond the paper, the numerics, and the study layer). Modules not listed follow on
+#: the last page, by name. One page each, so that Sphinx reads them in parallel.
+API_PAGES = {
+    "model": ("parameters", "data", "structure", "numbering", "coupled", "updating"),
+    "reduction": ("decoupling", "balancing", "modal", "fidelity"),
+    "control": ("factorization", "rejection", "closedloop", "pipeline", "openloop", "sensors", "calibration"),
+    "beyond": ("robustness", "simulation", "search", "reductions", "controller_reduction", "reduction_for_control",
+               "hhc", "controllers", "comparison"),
+    "numerics": ("units", "signals", "frequency"),
+    "study": ("study", "study.context", "study.tables", "study.ledger", "study.health", "study.io", "study.plots", "study.glue"),
+}
 
 
-def api_modules() -> list[str]:
-    """Every module of ``acsr_core`` (``study`` included) in :data:`API_ORDER`, then the rest by name."""
+def api_modules(page: str) -> list[str]:
+    """The modules of ``acsr_core`` (``study`` included) on an API page of :data:`API_PAGES`; the last page also has the unlisted ones."""
+    if page not in API_PAGES:
+        raise ExtensionError(f"acsr-api: unknown page {page!r}; the pages are {', '.join(API_PAGES)}")
     package = importlib.import_module("acsr_core")
     prefix = f"{package.__name__}."
     found = [m.name.removeprefix(prefix) for m in pkgutil.walk_packages(package.__path__, prefix)]
-    found = [name for name in found if not name.split(".")[-1].startswith("_")]
-    rank = {name: i for i, name in enumerate(API_ORDER)}
-    return [f"acsr_core.{name}" for name in sorted(found, key=lambda n: (rank.get(n, len(rank)), n))]
+    found = {name for name in found if not name.split(".")[-1].startswith("_")}
+    listed = [name for names in API_PAGES.values() for name in names]
+    if missing := sorted(set(listed) - found):
+        raise ExtensionError(f"acsr-api: API_PAGES lists modules that do not exist: {', '.join(missing)}")
+    names = list(API_PAGES[page]) + (sorted(found - set(listed)) if page == list(API_PAGES)[-1] else [])
+    return [f"acsr_core.{name}" for name in names]
 
 
 class AcsrApi(SphinxDirective):
+    required_arguments = 1  # the page of API_PAGES
+
     def run(self):
         lines = []
-        for name in api_modules():  # the page is MyST: autodoc's output is reStructuredText, parsed as such by eval-rst
+        for name in api_modules(self.arguments[0]):  # the page is MyST: autodoc's output is reStructuredText, parsed as such by eval-rst
             package = importlib.util.find_spec(name).submodule_search_locations is not None  # its members are documented in their modules
-            lines += [f"### `{name}`", "", "```{eval-rst}", f".. automodule:: {name}", *([] if package else ["   :members:"]), "```", ""]
+            lines += [f"## `{name}`", "", "```{eval-rst}", f".. automodule:: {name}", *([] if package else ["   :members:"]), "```", ""]
         return self.parse_text_to_nodes("\n".join(lines), allow_section_headings=True)
 
 
