@@ -24,6 +24,7 @@ import threading
 from pathlib import Path
 from urllib.parse import urlparse
 
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 from playwright.sync_api import sync_playwright
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -87,8 +88,16 @@ def check_page(page, url: str, shot: Path, answered: dict | None = None) -> list
     page.on("console", lambda msg: problems.append(f"console {msg.type}: {msg.text}") if msg.type == "error" else None)
     page.on("pageerror", lambda err: problems.append(f"page error: {err}"))
     page.on("requestfailed", lambda req: problems.append(f"failed request: {req.url} ({req.failure})"))
+    pending = set()  # requests sent and not yet answered (or failed)
+    page.on("request", lambda req: pending.add(req.url))
+    for event in ("requestfinished", "requestfailed"):
+        page.on(event, lambda req: pending.discard(req.url))
     page.goto(url, wait_until="load")
-    page.wait_for_load_state("networkidle")  # also lets a redirect page (index.html) land
+    try:
+        page.wait_for_load_state("networkidle")  # also lets a redirect page (index.html) land
+    except PlaywrightTimeout:  # Chromium sometimes never reports a long page idle: then every request must be answered
+        if pending or page.evaluate("document.readyState") != "complete":
+            problems.append(f"page not loaded after 30 s; requests unanswered: {sorted(pending) or 'none'}")
     state = page.evaluate(PAGE_STATE)
     if state["math"]:
         page.wait_for_function("() => window.MathJax && MathJax.startup && MathJax.startup.promise", timeout=30_000)
