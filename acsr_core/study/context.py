@@ -76,7 +76,6 @@ class Study:
         self.n_efi, self.skip_III, self.n_rigid, self.set_source = int(n_efi), int(skip_III), int(n_rigid), sets
         self._update = update
         self._pipelines: dict = {}
-        self._set_studies: dict = {}
         self._memo: dict = {}
 
     @property
@@ -168,20 +167,16 @@ class Study:
         ``p``, ``c``: Eq. 15's pole and leading coefficient (the paper's 1 and 1). ``rigid``: Eq. 14 solved
         with the sensors' rigid-body response added (:func:`acsr_core.pipeline.rigid_offset`; not the paper's).
         """
-        key = (self.nodes(sensor_set), float(p), float(c), bool(rigid))
-        if key not in self._set_studies:
-            def compute():
-                pipe = self.pipeline(key[0])
-                offset = {"offset": rigid_offset(pipe)} if rigid else {}
-                return study_set(self.plant, key[0], self.omega0, self.F_z, pipeline=pipe, p=p, c=c, **offset)
+        nodes = self.nodes(sensor_set)
 
-            if self.cache_key is None:
-                self._set_studies[key] = compute()
-            else:
-                name = f"set_study_{self.cache_key}_{'-'.join(map(str, key[0]))}_p{p:g}_c{c:g}{'_rigid' if rigid else ''}"
-                self._set_studies[key] = st = io.cached(name, compute)
-                self._pipelines.setdefault(key[0], st.pipeline)
-        return self._set_studies[key]
+        def compute():
+            pipe = self.pipeline(nodes)
+            offset = {"offset": rigid_offset(pipe)} if rigid else {}
+            return study_set(self.plant, nodes, self.omega0, self.F_z, pipeline=pipe, p=p, c=c, **offset)
+
+        st = self.shared(f"set_study_{'-'.join(map(str, nodes))}_p{float(p)!r}_c{float(c)!r}{'_rigid' if rigid else ''}", compute)
+        self._pipelines.setdefault(nodes, st.pipeline)  # read from disk: its pipeline is this study's too
+        return st
 
 
 @lru_cache(maxsize=8)
