@@ -27,7 +27,7 @@ from .frequency import harmonic_response
 from .signals import fuselage_outputs, indices, inverse, names, ss
 from .units import harmonic_acceleration_in_g
 
-__all__ = ["close_loop", "split_spectrum", "max_real_part", "vibration_levels", "fuselage_levels", "control_forces"]
+__all__ = ["close_loop", "closed_loop_matrix", "split_spectrum", "max_real_part", "vibration_levels", "fuselage_levels", "control_forces"]
 
 
 def close_loop(plant, K, sensors, actuators, disturbance="w"):
@@ -69,14 +69,29 @@ def close_loop(plant, K, sensors, actuators, disturbance="w"):
         actuator, ``K`` does not fit, or ``I - D_K D_yu`` is singular (an
         ill-posed algebraic loop).
     """
-    sensors, actuators = names(sensors, "sensor"), names(actuators, "actuator")
+    sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu) = _loop(plant, K, sensors, actuators)
     disturbance = names(disturbance, "disturbance")
-    iy = indices(sensors, plant.output_labels, "sensors", "outputs")
-    iu = indices(actuators, plant.input_labels, "actuators", "inputs")
     iw = indices(disturbance, plant.input_labels, "disturbances", "inputs")
     both = [n for n in disturbance if n in actuators]
     if both:
         raise ValueError(f"inputs {', '.join(both)} given as both disturbance and actuator")
+    Bw, Bu, Dw, Du = B[:, iw], B[:, iu], D[:, iw], D[:, iu]
+    Cy, Dyw, Dyu = C[iy], Dw[iy], Du[iy]
+    E = inverse(np.eye(len(actuators)) - Dk @ Dyu, "I - D_K D_yu is singular: the feedback loop is ill-posed")
+    # u = Gx x + Gk x_K + Gw w
+    Gx, Gk, Gw = E @ Dk @ Cy, E @ Ck, E @ Dk @ Dyw
+    Acl = _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, Gx, Gk)
+    Bcl = np.vstack([Bw + Bu @ Gw, Bk @ (Dyw + Dyu @ Gw)])
+    Ccl = np.block([[C + Du @ Gx, Du @ Gk], [Gx, Gk]])
+    Dcl = np.vstack([Dw + Du @ Gw, Gw])
+    return ss(Acl, Bcl, Ccl, Dcl, disturbance, list(plant.output_labels) + actuators, "closed_loop")
+
+
+def _loop(plant, K, sensors, actuators):
+    """The checked sensor and actuator lists, the matrices of plant and controller, and the positions of sensors and actuators."""
+    sensors, actuators = names(sensors, "sensor"), names(actuators, "actuator")
+    iy = indices(sensors, plant.output_labels, "sensors", "outputs")
+    iu = indices(actuators, plant.input_labels, "actuators", "inputs")
     clash = [n for n in actuators if n in plant.output_labels]
     if clash:
         raise ValueError(f"actuator names {', '.join(clash)} are also plant outputs: closed-loop outputs would clash")
@@ -94,17 +109,25 @@ def close_loop(plant, K, sensors, actuators, disturbance="w"):
 
     A, B, C, D = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
     Ak, Bk, Ck, Dk = (np.asarray(m, dtype=float) for m in (K.A, K.B, K.C, K.D))
-    Bw, Bu, Dw, Du = B[:, iw], B[:, iu], D[:, iw], D[:, iu]
-    Cy, Dyw, Dyu = C[iy], Dw[iy], Du[iy]
+    return sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu)
+
+
+def _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, Gx, Gk):
+    """The closed-loop ``A`` of :func:`close_loop`, from the loop's solution ``u = Gx x + Gk x_K + Gw w``."""
+    return np.block([[A + Bu @ Gx, Bu @ Gk], [Bk @ (Cy + Dyu @ Gx), Ak + Bk @ (Dyu @ Gk)]])
+
+
+def closed_loop_matrix(plant, K, sensors, actuators):
+    """The state matrix of :func:`close_loop` (plant states, then the controller's), without building the system.
+
+    What a stability test needs (:func:`max_real_part`), for the price of
+    ``A`` alone: the same arithmetic as :func:`close_loop`, so the same bits
+    (the disturbance does not enter ``A``). Errors as :func:`close_loop`.
+    """
+    _, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu) = _loop(plant, K, sensors, actuators)
+    Bu, Cy, Dyu = B[:, iu], C[iy], D[iy][:, iu]
     E = inverse(np.eye(len(actuators)) - Dk @ Dyu, "I - D_K D_yu is singular: the feedback loop is ill-posed")
-    # u = Gx x + Gk x_K + Gw w
-    Gx, Gk, Gw = E @ Dk @ Cy, E @ Ck, E @ Dk @ Dyw
-    y_x, y_k, y_w = Cy + Dyu @ Gx, Dyu @ Gk, Dyw + Dyu @ Gw
-    Acl = np.block([[A + Bu @ Gx, Bu @ Gk], [Bk @ y_x, Ak + Bk @ y_k]])
-    Bcl = np.vstack([Bw + Bu @ Gw, Bk @ y_w])
-    Ccl = np.block([[C + Du @ Gx, Du @ Gk], [Gx, Gk]])
-    Dcl = np.vstack([Dw + Du @ Gw, Gw])
-    return ss(Acl, Bcl, Ccl, Dcl, disturbance, list(plant.output_labels) + actuators, "closed_loop")
+    return _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, E @ Dk @ Cy, E @ Ck)
 
 
 def split_spectrum(sys, n_rigid=6):

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .closedloop import close_loop, max_real_part
+from .closedloop import closed_loop_matrix, max_real_part
 from .coupled import ACTUATORS, CoupledModel, coupled_plant
 from .frequency import frequency_response
 from .signals import fuselage_outputs, indices, names, ss
@@ -426,7 +426,7 @@ def monte_carlo_stability(model: CoupledModel, controllers: dict, n_samples=200,
         plant = perturbed_plant(model, fs[i], ds[i]).sys
         for j, name in enumerate(names):
             K, sensors = controllers[name]
-            worst[i, j] = max_real_part(close_loop(plant, K, list(sensors), actuators), n_rigid)
+            worst[i, j] = max_real_part(closed_loop_matrix(plant, K, list(sensors), actuators), n_rigid)
         if progress is not None:
             progress(i + 1, fs.shape[0])
     return MonteCarlo(names, worst, fs, ds)

@@ -15,7 +15,7 @@ import pytest
 from scipy.linalg import block_diag, null_space
 from scipy.optimize import linear_sum_assignment
 
-from acsr_core.closedloop import close_loop, control_forces, max_real_part, split_spectrum, vibration_levels
+from acsr_core.closedloop import close_loop, closed_loop_matrix, control_forces, max_real_part, split_spectrum, vibration_levels
 from acsr_core.frequency import evaluate, harmonic_response
 from acsr_core.rejection import design
 from acsr_core.units import harmonic_acceleration_in_g
@@ -146,6 +146,21 @@ def test_close_loop_with_plant_feedthrough_solves_the_algebraic_loop():
         u = np.linalg.solve(np.eye(2) - k @ Gyu, k @ Gyw)
         expected = np.vstack([Gzw + Gzu @ u, u])
         np.testing.assert_allclose(harmonic_response(cl, omega), expected, rtol=1e-10, atol=1e-12)
+
+
+def test_closed_loop_matrix_is_the_closed_loops_state_matrix_bit_for_bit(setting):
+    """The stability test's shortcut (the Monte Carlo's) against the system close_loop builds, with and without feedthrough."""
+    plant, _, d, _ = setting
+    np.testing.assert_array_equal(closed_loop_matrix(plant, d.K, SENSORS, ACTUATORS), close_loop(plant, d.K, SENSORS, ACTUATORS).A)
+    rng = np.random.default_rng(2)
+    fed = ct.StateSpace(-np.eye(4) + 0.3 * rng.standard_normal((4, 4)), rng.standard_normal((4, 3)), rng.standard_normal((3, 4)),
+                        0.4 * rng.standard_normal((3, 3)), inputs=["w", "a", "b"], outputs=["p", "q", "r"])
+    K = ct.StateSpace(-2 * np.eye(2), rng.standard_normal((2, 2)), rng.standard_normal((2, 2)), 0.5 * rng.standard_normal((2, 2)))
+    np.testing.assert_array_equal(closed_loop_matrix(fed, K, ["r", "p"], ["b", "a"]), close_loop(fed, K, ["r", "p"], ["b", "a"]).A)
+    with pytest.raises(ValueError, match="z99 not among"):
+        closed_loop_matrix(plant, d.K, ["z1", "z99", "z7"], ACTUATORS)
+    with pytest.raises(ValueError, match="expected 2 sensors"):
+        closed_loop_matrix(plant, d.K, ["z1", "z4"], ACTUATORS)
 
 
 def test_ill_posed_loop_is_rejected():
