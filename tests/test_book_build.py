@@ -109,3 +109,41 @@ def test_every_module_is_on_exactly_one_api_page():
     assert sorted(pages) == sorted(found) and len(pages) == len(set(pages))
     with pytest.raises(Exception, match="unknown page 'nowhere'"):
         acsr_book.api_modules("nowhere")
+
+
+def test_the_summary_made_in_a_forked_process_is_the_one_made_in_place(monkeypatch):
+    """The first page's summary is made in a process forked when Sphinx has read the book; the page gets its text, or its error."""
+    from types import SimpleNamespace
+
+    from docutils import nodes
+
+    sys.path.insert(0, str(ROOT / "book" / "_ext"))
+    import acsr_book
+
+    monkeypatch.setattr(acsr_book, "_claims", lambda: "claims")
+    monkeypatch.setattr(acsr_book, "_summary_html", lambda claims, uri: f"<p>{claims} pid {os.getpid()} ledger {uri}</p>")
+    app = SimpleNamespace(builder=SimpleNamespace(format="html", get_relative_uri=lambda doc, target: f"{target}.html"))
+    env = SimpleNamespace(metadata={"intro": {"acsr-summary": True}, "other": {}})
+
+    def rendered(docname):
+        doctree = nodes.document(None, None)
+        doctree += acsr_book.summary_block()
+        acsr_book._render_summary(app, doctree, docname)
+        return doctree.astext()
+
+    acsr_book._start_summaries(app, env)
+    assert list(acsr_book._SUMMARIES) == ["intro"]
+    forked = rendered("intro")
+    assert forked.startswith("<p>claims pid ") and f"pid {os.getpid()} " not in forked and forked.endswith("ledger ledger.html</p>")
+    assert rendered("intro") == f"<p>claims pid {os.getpid()} ledger ledger.html</p>"  # not started: made in place
+
+    def fails(claims, uri):
+        raise FileNotFoundError("results/levels_set_I.csv")
+
+    monkeypatch.setattr(acsr_book, "_summary_html", fails)
+    acsr_book._start_summaries(app, env)
+    with pytest.raises(Exception, match="summary of intro failed: FileNotFoundError: results/levels_set_I.csv"):
+        rendered("intro")
+    acsr_book._start_summaries(app, env)
+    acsr_book._stop_summaries(app, None)  # a page not written is not waited for
+    assert not acsr_book._SUMMARIES

@@ -10,7 +10,8 @@ Runs the ``jupyter-book build`` command line (every option means what it means t
    A failed page fails the build before Sphinx starts.
 2. Sphinx reads and writes in ``$BOOK_JOBS`` processes and prints only its warnings. Its chunks of
    documents are interleaved, not runs of adjacent names: the API reference's pages, which take
-   most of the reading, are then read in parallel.
+   most of the reading, are then read in parallel. It reads in one chunk per process, and writes
+   in four per process, so that the writing follows the main process's resolving of each chunk.
 3. If nothing the book is built from changed since the last successful build (the pages'
    inputs, every file of the book and of ``tools/``, the options, and the results files that
    build produced), the book is up to date and nothing runs.
@@ -58,14 +59,29 @@ def sphinx(argv: list[str], cache: Path, jobs: int) -> int:
     import jupyter_book.sphinx
     import sphinx.builders
     from jupyter_book.cli.main import main
+    from sphinx.builders import Builder
     from sphinx.util.parallel import make_chunks
 
-    def interleaved_chunks(docnames, nproc, maxbatch=10):
-        """Sphinx's number of chunks, each taking every n-th document: the API pages (adjacent names) go to different processes."""
-        n = len(make_chunks(docnames, nproc, maxbatch))
-        return [list(docnames[i::n]) for i in range(n)]
+    def interleaved(per_process):
+        """Sphinx's ``make_chunks``, but ``per_process * nproc`` chunks, each taking every n-th document."""
+        def chunks(docnames, nproc, maxbatch=10):
+            n = max(1, min(len(docnames), per_process * nproc))
+            return [list(docnames[i::n]) for i in range(n)]
+        return chunks
 
-    sphinx.builders.make_chunks = interleaved_chunks  # the reading and the writing both chunk with it
+    def chunked(method, chunks):
+        def run(self, docnames, nproc):
+            sphinx.builders.make_chunks = chunks
+            try:
+                return method(self, docnames, nproc)
+            finally:
+                sphinx.builders.make_chunks = make_chunks
+        return run
+
+    # Reading: one chunk per process, all at once. Writing: the main process resolves a chunk before a
+    # process can write it, so smaller chunks let the writing start early and follow the resolving.
+    Builder._read_parallel = chunked(Builder._read_parallel, interleaved(1))
+    Builder._write_parallel = chunked(Builder._write_parallel, interleaved(4))
 
     original = jupyter_book.sphinx.build_sphinx
 

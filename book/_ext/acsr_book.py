@@ -14,7 +14,8 @@
 - Directive ``acsr-summary`` (the first page): what holds, as a figure of every
   claim (ours against the paper's number, coloured by status) and three
   sentences (:func:`acsr_core.study.tables.summary_sentences`). Like the ledger
-  it is made when the documents are resolved, after every chapter ran.
+  it is made after every chapter ran: its figure in a process forked when the
+  reading ends, while the main process resolves the other pages.
 - Directive ``acsr-results``: the results contract, one row per file of the
   registry (:data:`acsr_core.study.tables.TABLES`, ``MODELS``) with the first
   line of its function's docstring, the chapters that write it (found in the
@@ -32,6 +33,7 @@
 
 import importlib
 import importlib.util
+import multiprocessing
 import pkgutil
 import re
 import shutil
@@ -179,6 +181,7 @@ class results_table(nodes.General, nodes.Element):
 
 class AcsrSummary(SphinxDirective):
     def run(self):
+        self.env.metadata[self.env.docname]["acsr-summary"] = True  # merged from parallel readers with the metadata
         return [summary_block()]
 
 
@@ -226,12 +229,54 @@ def _summary_html(claims, ledger_uri: str) -> str:
             f"<figcaption><p>{caption}</p></figcaption></figure><p class=\"acsr-holds\">{sentences}</p>")
 
 
+def _summary_process(send, ledger_uri: str) -> None:
+    try:
+        send.send((None, _summary_html(_claims(), ledger_uri)))
+    except Exception as error:  # handed to the main process, which raises it
+        send.send((f"{type(error).__name__}: {error}", None))
+
+
+def _start_summaries(app, env):
+    """At the end of reading, make each summary in a forked process: its figure takes seconds, and the main
+    process, which resolves every page before it is written, resolves the others meanwhile."""
+    if app.builder.format != "html":
+        return
+    context = multiprocessing.get_context("fork")
+    for docname in sorted(d for d, meta in env.metadata.items() if meta.get("acsr-summary")):
+        receive, send = context.Pipe(duplex=False)
+        process = context.Process(target=_summary_process, args=(send, app.builder.get_relative_uri(docname, "ledger")))
+        process.start()
+        send.close()
+        _SUMMARIES[docname] = (process, receive)
+
+
+#: The summaries being made (:func:`_start_summaries`): docname -> (process, receiving end of its pipe).
+_SUMMARIES: dict = {}
+
+
+def _stop_summaries(app, exception):
+    """A summary of a page that was not written is not waited for."""
+    while _SUMMARIES:
+        process, receive = _SUMMARIES.popitem()[1]
+        process.kill()
+        process.join()
+        receive.close()
+
+
 def _render_summary(app, doctree, docname):
     placeholders = list(doctree.findall(summary_block))
-    if placeholders:
+    if not placeholders:
+        return
+    if docname in _SUMMARIES:
+        process, receive = _SUMMARIES.pop(docname)
+        error, text = receive.recv()
+        process.join()
+        if error:
+            raise ExtensionError(f"the summary of {docname} failed: {error}")
+    else:
         text = _summary_html(_claims(), app.builder.get_relative_uri(docname, "ledger"))
-        for node in placeholders:
-            node.replace_self(nodes.raw("", text, format="html"))
+    for node in placeholders:
+        node.replace_self(nodes.raw("", text, format="html"))
 
 
 def _writers() -> dict:
@@ -338,9 +383,11 @@ def setup(app):
     app.add_directive("acsr-parameters", AcsrParameters)
     for node in (summary_block, results_table):
         app.add_node(node, html=(lambda self, node: None, lambda self, node: None))
+    app.connect("env-updated", _start_summaries)
     app.connect("doctree-resolved", _render_summary)
     app.connect("doctree-resolved", _render_results)
     app.connect("build-finished", _copy_results)
+    app.connect("build-finished", _stop_summaries)
     app.add_directive("acsr-api", AcsrApi)
     app.add_directive("acsr-ledger", AcsrLedger)
     app.add_node(ledger_table, html=(lambda self, node: None, lambda self, node: None))
