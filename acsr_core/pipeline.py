@@ -224,7 +224,7 @@ class SetStudy:
     pipeline : Pipeline
         Decoupled and balanced flexible model for these sensors.
     search : list of OrderResult
-        Every order ``1..n``.
+        Every order ``1..n`` (up to the smallest stable one, with :func:`study_set`'s ``stop_at_stable``).
     min_stable_order : int or None
         The smallest order whose controller stabilises the full model (``None``: none does).
     result : OrderResult or None
@@ -247,14 +247,24 @@ class SetStudy:
     force_phase_deg: np.ndarray | None
 
 
-def study_set(plant, nodes, omega0, F_z, pipeline: Pipeline | None = None, **options) -> SetStudy:
+def study_set(plant, nodes, omega0, F_z, pipeline: Pipeline | None = None, stop_at_stable: bool = False, **options) -> SetStudy:
     """Order search for one sensor set and the closed loop at its smallest stable order (Section III.C).
 
     ``pipeline``: :func:`prepare` of these nodes if already computed;
+    ``stop_at_stable``: search the orders upwards and stop at the first stable
+    one (``search`` then ends there; everything else is as with the whole
+    search, each order's design depending on that order alone);
     ``options`` go to :func:`design_at_order`.
     """
     pipeline = pipeline if pipeline is not None else prepare(plant, nodes, omega0)
-    search = order_search(pipeline, **options)
+    if stop_at_stable:
+        search = []
+        for r in range(1, pipeline.balanced.nstates + 1):
+            search.append(design_at_order(pipeline, r, **options))
+            if search[-1].stable:
+                break
+    else:
+        search = order_search(pipeline, **options)
     stable = [o for o in search if o.stable]
     result = stable[0] if stable else None
     baseline = vibration_levels(plant, omega0, F_z)

@@ -75,6 +75,19 @@ def test_order_search_covers_every_order(pipeline):
     assert [(o.order, o.max_real) for o in chosen] == [(o.order, o.max_real) for o in (results[9], results[45])]
 
 
+def test_a_search_stopped_at_the_smallest_stable_order_finds_the_whole_searchs_design(plant, pipeline, set_I):
+    """study_set(stop_at_stable=True): the same first orders, smallest stable order, controller and levels, bit for bit."""
+    whole = pipe.study_set(plant, set_I, T1.omega0, T1.F_z, pipeline=pipeline)
+    first = pipe.study_set(plant, set_I, T1.omega0, T1.F_z, pipeline=pipeline, stop_at_stable=True)
+    r = whole.min_stable_order
+    assert r is not None and 1 < r < 46 and first.min_stable_order == r
+    assert [(o.order, o.max_real, o.stable) for o in first.search] == [(o.order, o.max_real, o.stable) for o in whole.search[:r]]
+    for name in ("A", "B", "C", "D"):
+        np.testing.assert_array_equal(getattr(first.result.design.K, name), getattr(whole.result.design.K, name))
+    for name in ("baseline", "controlled", "force_magnitude", "force_phase_deg"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(whole, name))
+
+
 @pytest.mark.parametrize(
     ("call", "match"),
     [

@@ -19,6 +19,8 @@ def test_a_study_computes_each_thing_once(study):
     assert study.pipeline("I") is study.pipeline(study.nodes("I"))
     assert study.set_study("II") is study.set_study("II")
     assert study.set_study("II") is not study.set_study("II", p=2.0)
+    first = study.set_study("II", stop_at_stable=True)  # a study of its own: the whole search keeps every order
+    assert len(first.search) == first.min_stable_order < len(study.set_study("II").search) == 46
     assert study.memo("x", lambda: [1]) is study.memo("x", lambda: [2])
     assert set(study.sets) == set(SETS)
 

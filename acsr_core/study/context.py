@@ -161,20 +161,22 @@ class Study:
             self._pipelines[nodes] = prepare(self.plant, nodes, self.omega0, n_rigid=self.n_rigid, decoupled=self.decoupled)
         return self._pipelines[nodes]
 
-    def set_study(self, sensor_set, p: float = 1.0, c: float = 1.0, rigid: bool = False) -> SetStudy:
+    def set_study(self, sensor_set, p: float = 1.0, c: float = 1.0, rigid: bool = False, stop_at_stable: bool = False) -> SetStudy:
         """Order search and the closed loop at the smallest stable order (:func:`acsr_core.pipeline.study_set`).
 
         ``p``, ``c``: Eq. 15's pole and leading coefficient (the paper's 1 and 1). ``rigid``: Eq. 14 solved
         with the sensors' rigid-body response added (:func:`acsr_core.pipeline.rigid_offset`; not the paper's).
+        ``stop_at_stable``: the search stops at the smallest stable order (the same design and levels; a study of its own).
         """
         nodes = self.nodes(sensor_set)
 
         def compute():
             pipe = self.pipeline(nodes)
             offset = {"offset": rigid_offset(pipe)} if rigid else {}
-            return study_set(self.plant, nodes, self.omega0, self.F_z, pipeline=pipe, p=p, c=c, **offset)
+            return study_set(self.plant, nodes, self.omega0, self.F_z, pipeline=pipe, stop_at_stable=stop_at_stable, p=p, c=c, **offset)
 
-        st = self.shared(f"set_study_{'-'.join(map(str, nodes))}_p{float(p)!r}_c{float(c)!r}{'_rigid' if rigid else ''}", compute)
+        name = f"set_study_{'-'.join(map(str, nodes))}_p{float(p)!r}_c{float(c)!r}{'_rigid' if rigid else ''}"
+        st = self.shared(name + ("_first" if stop_at_stable else ""), compute)
         self._pipelines.setdefault(nodes, st.pipeline)  # read from disk: its pipeline is this study's too
         return st
 

@@ -518,15 +518,17 @@ def robustness_speed_summary(study: Study, sweep: pd.DataFrame | None = None, **
     return pd.DataFrame(rows)
 
 
-def disk_margin(study: Study, sensor_set="I", result=None, on=None) -> robustness.DiskMargin:
+def disk_margin(study: Study, sensor_set="I", result=None, on=None, stop_at_stable: bool = False) -> robustness.DiskMargin:
     """The input disk margin of a set's controller (default: at its smallest stable order) on its flexible part, or on ``on``.
 
     The default loop's margin is computed once per study and build (:meth:`~acsr_core.study.context.Study.shared`):
-    chapters 9, 11 and 12 all ask for it.
+    chapters 9, 11 and 12 all ask for it. ``stop_at_stable``: that loop taken from the search that stops there
+    (:meth:`~acsr_core.study.context.Study.set_study`; the same loop, so the same margin).
     """
     if result is None and on is None:
         nodes = study.nodes(sensor_set)
-        return study.shared(f"disk_margin_{'-'.join(map(str, nodes))}", lambda: _disk_margin(study, nodes, None, None))
+        return study.shared(f"disk_margin_{'-'.join(map(str, nodes))}",
+                            lambda: _disk_margin(study, nodes, study.set_study(nodes, stop_at_stable=stop_at_stable).result, None))
     return _disk_margin(study, sensor_set, result, on)
 
 
@@ -660,7 +662,7 @@ def exchange_search(study: Study, n_sensors: int = 5, budget: int = 150_000, n_r
 
 
 def best_sensors(study: Study, result: search.SearchResult | None = None, n_finalists: int = 8, **options) -> pd.DataFrame:
-    """The search's best sets and the paper's three, each through the paper's full design and order search.
+    """The search's best sets and the paper's three, each through the paper's design and order search (up to its smallest stable order).
 
     ``result``: :func:`exchange_search` if already run (else it is, with ``options``).
     """
@@ -680,8 +682,8 @@ def best_sensors(study: Study, result: search.SearchResult | None = None, n_fina
         }
 
     finalists = [tuple(int(n[1:]) for n in names) for _, names in result.local_optima[:n_finalists]]
-    table = pd.DataFrame([row(f"search #{i + 1}", nodes, study.set_study(nodes)) for i, nodes in enumerate(finalists)]
-                         + [row(f"paper rule {k}", study.nodes(k), study.set_study(k)) for k in SETS])
+    table = pd.DataFrame([row(f"search #{i + 1}", nodes, study.set_study(nodes, stop_at_stable=True)) for i, nodes in enumerate(finalists)]
+                         + [row(f"paper rule {k}", study.nodes(k), study.set_study(k, stop_at_stable=True)) for k in SETS])
     table.insert(2, "baseline_peak_g", float(baseline[1:].max()))
     return table
 
@@ -980,12 +982,13 @@ def best_sensors_robustness(study: Study, table: pd.DataFrame | None = None, n_s
     """
     table = best_sensors(study, **options) if table is None else table
     nodes = {row.set: tuple(int(n) for n in row.nodes.split()) for row in table.itertuples()}
-    stable = {k: n for k, n in nodes.items() if study.set_study(n).result is not None}
-    controllers = {k: (study.set_study(n).result.design.K, study.pipeline(n).sensors) for k, n in stable.items()}
+    results = {k: study.set_study(n, stop_at_stable=True).result for k, n in nodes.items()}
+    stable = {k: n for k, n in nodes.items() if results[k] is not None}
+    controllers = {k: (results[k].design.K, study.pipeline(n).sensors) for k, n in stable.items()}
     mc = robustness.monte_carlo_stability(study.model, controllers, n_samples, seed, frequency_spread, damping_range)
     survival = mc.fraction_stable()
     out = table.copy()
-    out["disk_margin"] = [disk_margin(study, nodes[k]).alpha if k in stable else np.nan for k in out.set]
+    out["disk_margin"] = [disk_margin(study, nodes[k], stop_at_stable=True).alpha if k in stable else np.nan for k in out.set]
     out["fraction_stable"] = [survival.get(k, np.nan) for k in out.set]
     out["expected_peak_g"] = out.fraction_stable * out.peak_at_min_order_g + (1 - out.fraction_stable) * out.baseline_peak_g
     out["rank_nominal"] = out.peak_at_min_order_g.rank(method="min").astype("Int64")
