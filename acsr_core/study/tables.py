@@ -327,7 +327,7 @@ def sensor_sets(study: Study) -> pd.DataFrame:
         "same": [tuple(study.nodes(k)) == tuple(study.rule_sets[k]) for k in SETS],
         "shared": [len(set(study.nodes(k)) & set(study.rule_sets[k])) for k in SETS],
         "min_stable_order": [study.set_study(k).min_stable_order for k in SETS],
-        "min_stable_order_rule_nodes": [study.set_study(study.rule_sets[k]).min_stable_order for k in SETS],
+        "min_stable_order_rule_nodes": [study.set_study(study.rule_sets[k], stop_at_stable=True).min_stable_order for k in SETS],
     })
 
 
@@ -377,7 +377,7 @@ def set_III_alternatives(study: Study, skips=(0, 3, 10, 15, 20, 30)) -> pd.DataF
     rows = []
     for skip in sorted({study.skip_III, *skips}):
         nodes = sensors.set_III(study.levels, skip=skip)
-        st = study.set_study(nodes)
+        st = study.set_study(nodes, stop_at_stable=True)
         rows.append({
             "skip": skip, "nodes": ", ".join(map(str, nodes)),
             "mean baseline at sensors (g)": float(np.mean([study.levels[n] for n in nodes])),
