@@ -20,7 +20,7 @@ from ..coupled import ACTUATORS, coupled_plant, from_fe
 from ..data import paper_table
 from ..frequency import frequency_response, harmonic_response
 from ..openloop import harmonic_control
-from ..pipeline import design_at_order, reduced_model
+from ..pipeline import design_at_order, reduced_model, rigid_offset
 from ..updating import mode_table, pair_modes, paper_table2
 from . import io
 from .context import SETS, Study
@@ -270,8 +270,10 @@ def eq14_consistency(study: Study) -> pd.DataFrame:
         n = pipe.balanced.nstates
         row = {"set": k}
         for label, rigid in (("paper", False), ("rigid", True)):
-            st = study.set_study(k, rigid=rigid)
-            row[f"residual_r{n}_{label}"] = st.search[-1].design.residual
+            # the paper's variant is the set's own study; the other needs its search only up to its smallest stable order
+            st = study.set_study(k, rigid=rigid, stop_at_stable=rigid)
+            full = st.search[n - 1] if len(st.search) == n else design_at_order(pipe, n, p=1.0, c=1.0, offset=rigid_offset(pipe))
+            row[f"residual_r{n}_{label}"] = full.design.residual
             row[f"min_stable_order_{label}"] = st.min_stable_order
             if st.result is None:
                 row[f"sensor_rejection_{label}"] = row[f"closed_loop_peak_g_{label}"] = np.nan
