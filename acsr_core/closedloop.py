@@ -69,7 +69,7 @@ def close_loop(plant, K, sensors, actuators, disturbance="w"):
         actuator, ``K`` does not fit, or ``I - D_K D_yu`` is singular (an
         ill-posed algebraic loop).
     """
-    sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu) = _loop(plant, K, sensors, actuators)
+    sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu), E = _loop(plant, K, sensors, actuators)
     disturbance = names(disturbance, "disturbance")
     iw = indices(disturbance, plant.input_labels, "disturbances", "inputs")
     both = [n for n in disturbance if n in actuators]
@@ -77,7 +77,6 @@ def close_loop(plant, K, sensors, actuators, disturbance="w"):
         raise ValueError(f"inputs {', '.join(both)} given as both disturbance and actuator")
     Bw, Bu, Dw, Du = B[:, iw], B[:, iu], D[:, iw], D[:, iu]
     Cy, Dyw, Dyu = C[iy], Dw[iy], Du[iy]
-    E = inverse(np.eye(len(actuators)) - Dk @ Dyu, "I - D_K D_yu is singular: the feedback loop is ill-posed")
     # u = Gx x + Gk x_K + Gw w
     Gx, Gk, Gw = E @ Dk @ Cy, E @ Ck, E @ Dk @ Dyw
     Acl = _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, Gx, Gk)
@@ -88,7 +87,8 @@ def close_loop(plant, K, sensors, actuators, disturbance="w"):
 
 
 def _loop(plant, K, sensors, actuators):
-    """The checked sensor and actuator lists, the matrices of plant and controller, and the positions of sensors and actuators."""
+    """The checked sensor and actuator lists, the matrices of plant and controller, the positions of sensors and
+    actuators, and ``E = (I - D_K D_yu)^-1``, which solves the loop equation for ``u``."""
     sensors, actuators = names(sensors, "sensor"), names(actuators, "actuator")
     iy = indices(sensors, plant.output_labels, "sensors", "outputs")
     iu = indices(actuators, plant.input_labels, "actuators", "inputs")
@@ -109,7 +109,8 @@ def _loop(plant, K, sensors, actuators):
 
     A, B, C, D = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C, plant.D))
     Ak, Bk, Ck, Dk = (np.asarray(m, dtype=float) for m in (K.A, K.B, K.C, K.D))
-    return sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu)
+    E = inverse(np.eye(len(actuators)) - Dk @ D[iy][:, iu], "I - D_K D_yu is singular: the feedback loop is ill-posed")
+    return sensors, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu), E
 
 
 def _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, Gx, Gk):
@@ -124,9 +125,8 @@ def closed_loop_matrix(plant, K, sensors, actuators):
     ``A`` alone: the same arithmetic as :func:`close_loop`, so the same bits
     (the disturbance does not enter ``A``). Errors as :func:`close_loop`.
     """
-    _, actuators, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu) = _loop(plant, K, sensors, actuators)
+    _, _, (A, B, C, D), (Ak, Bk, Ck, Dk), (iy, iu), E = _loop(plant, K, sensors, actuators)
     Bu, Cy, Dyu = B[:, iu], C[iy], D[iy][:, iu]
-    E = inverse(np.eye(len(actuators)) - Dk @ Dyu, "I - D_K D_yu is singular: the feedback loop is ill-posed")
     return _state_matrix(A, Bu, Cy, Dyu, Ak, Bk, E @ Dk @ Cy, E @ Ck)
 
 
