@@ -164,6 +164,15 @@ def test_glue_imports_neither_myst_nb_nor_nbformat():
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
 
 
+def test_io_imports_no_control_until_a_model_is_cached():
+    """The build's first lines import :mod:`acsr_core.study.io` for ``results_dir``: that costs no seconds of ``import control``."""
+    import subprocess
+    import sys
+
+    code = "import sys, acsr_core.study.io as io; io.results_dir(); print('control' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+
+
 def test_frame_views_draw_every_element_once_in_every_view():
     """The frame drawn as one segment collection per view: one segment per element, between its two nodes' coordinates."""
     import matplotlib

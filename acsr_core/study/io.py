@@ -20,7 +20,6 @@ import zipfile
 from functools import lru_cache
 from pathlib import Path
 
-import control
 import numpy as np
 
 from ..data import DATA_DIR, PROJECT_ROOT
@@ -162,6 +161,8 @@ def cache_dir() -> Path:
 
 
 def _statespace(A, B, C, D, dt, inputs, outputs, states, name):
+    import control  # here, not at the top: the build's first lines import this module for results_dir, and control takes seconds
+
     return control.StateSpace(A, B, C, D, dt, inputs=inputs, outputs=outputs, states=states, name=name)
 
 
@@ -187,6 +188,8 @@ def cached(name: str, compute):
         with open(path, "rb") as handle:
             return pickle.load(handle)
     value = compute()
+    import control
+
     folder.mkdir(parents=True, exist_ok=True)
     for stale in folder.parent.iterdir():
         if stale.is_dir() and stale.name != folder.name:
