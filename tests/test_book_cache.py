@@ -86,3 +86,12 @@ def test_a_page_runs_again_exactly_when_an_input_changed(book, tmp_path, monkeyp
     assert failed.status == "failed" and "AssertionError" in failed.error
     with pytest.raises(KeyError):
         get_cache(str(cache)).match_cache_notebook(book_cache.pages(book)[0].nb)
+
+
+def test_schedule_starts_the_long_pages_after_the_first_two_unless_a_last_run_tells():
+    """From nothing: the book's order with :data:`book_cache.LONG` after its first two; else longest first by the last run."""
+    names = ["p1", "p2", "p3", "p4", *book_cache.LONG, "p5"]
+    pages = [book_cache.Page(name, Path(f"{name}.ipynb"), None) for name in names]
+    assert [p.docname for p in book_cache.schedule(pages, lambda page: 0.0)] == ["p1", "p2", *book_cache.LONG, "p3", "p4", "p5"]
+    seconds = {name: float(i) for i, name in enumerate(names)}
+    assert [p.docname for p in book_cache.schedule(pages, lambda page: seconds[page.docname])] == names[::-1]

@@ -194,12 +194,32 @@ def _stored(page: Page, executed):
     return stored
 
 
+#: The longest pages: in a build from nothing they start right after the book's first two (:func:`schedule`).
+#: They need no other page's work but the model those build (what chapter 11 shares with chapters 9
+#: and 12, its sets' disk margins, it then computes first).
+LONG = ("notebooks/14_controller_comparison", "notebooks/15_reduction_for_control", "notebooks/11_best_sensors")
+
+
+def schedule(pages_: list[Page], expected) -> list[Page]:
+    """The order in which ``pages_`` are started: longest first by ``expected(page)``, the seconds of its last run.
+
+    In a build from nothing no page has a last run. Then the book's order, except that the
+    :data:`LONG` pages come right after its first two: in the book's order the build ended with
+    one of them running alone, one core idle. A worker takes one only when one of the first two
+    has finished, so the model is built once.
+    """
+    if any(expected(page) for page in pages_):
+        return sorted(pages_, key=expected, reverse=True)
+    late = [page for page in pages_ if page.docname not in LONG]
+    return late[:2] + [page for page in pages_ if page.docname in LONG] + late[2:]
+
+
 def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, timeout: int = 900, log=print,
         warm=warm_kernel.WARM) -> list[Outcome]:
     """Bring every page's record in the cache at ``cache_path`` up to date and its results files into ``results``.
 
     A page whose record matches its key (:func:`page_key`) has its files copied back; every
-    other page is executed, ``jobs`` at a time, longest first (by its last run), and cached if
+    other page is executed, ``jobs`` at a time, in the order of :func:`schedule`, and cached if
     it succeeded. The pages run on kernels forked from ``jobs`` fresh worker processes that have
     imported ``warm`` (:mod:`warm_kernel`). If a page reads the quick benchmark's tables and they
     are not current (:func:`bench_is_current`), the benchmark runs first. One line per page is logged.
@@ -263,7 +283,7 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
             running[pool.submit(_quick_benchmark, str(results))] = None
         else:
             first, after_bench = first + after_bench, []
-        for page in sorted(first, key=expected, reverse=True):
+        for page in schedule(first, expected):
             start(pool, page, Path(scratch))
         while running:
             done, _ = wait(running, return_when=FIRST_COMPLETED)
