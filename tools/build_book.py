@@ -11,7 +11,9 @@ Runs the ``jupyter-book build`` command line (every option means what it means t
 2. Sphinx reads and writes in ``$BOOK_JOBS`` processes and prints only its warnings. Its chunks of
    documents are interleaved, not runs of adjacent names: the API reference's pages, which take
    most of the reading, are then read in parallel. It reads in one chunk per process, and writes
-   in four per process, so that the writing follows the main process's resolving of each chunk.
+   in four per process, so that the writing follows the main process's resolving of each chunk;
+   ``$BOOK_JOBS`` processes write (Sphinx's own choice is one less).
+   Its processes are forked from this one, which imports ``acsr_core`` for them while the pages run.
 3. If nothing the book is built from changed since the last successful build (the pages'
    inputs, every file of the book and of ``tools/``, the options, and the results files that
    build produced), the book is up to date and nothing runs.
@@ -23,9 +25,12 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib
 import json
 import os
+import pkgutil
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -69,19 +74,21 @@ def sphinx(argv: list[str], cache: Path, jobs: int) -> int:
             return [list(docnames[i::n]) for i in range(n)]
         return chunks
 
-    def chunked(method, chunks):
+    def chunked(method, chunks, extra=0):
         def run(self, docnames, nproc):
             sphinx.builders.make_chunks = chunks
             try:
-                return method(self, docnames, nproc)
+                return method(self, docnames, nproc + extra)
             finally:
                 sphinx.builders.make_chunks = make_chunks
         return run
 
     # Reading: one chunk per process, all at once. Writing: the main process resolves a chunk before a
     # process can write it, so smaller chunks let the writing start early and follow the resolving.
+    # Sphinx writes in one process less than it was given, leaving one to the main process's resolving;
+    # that takes half as long as the writing here, so ``jobs`` processes write.
     Builder._read_parallel = chunked(Builder._read_parallel, interleaved(1))
-    Builder._write_parallel = chunked(Builder._write_parallel, interleaved(4))
+    Builder._write_parallel = chunked(Builder._write_parallel, interleaved(4), extra=1)
 
     original = jupyter_book.sphinx.build_sphinx
 
@@ -96,6 +103,18 @@ def sphinx(argv: list[str], cache: Path, jobs: int) -> int:
     except SystemExit as done:
         return int(done.code or 0)
     return 0
+
+
+def _import_for_sphinx() -> None:
+    """Import what Sphinx will: every module of ``acsr_core`` (the API pages' autodoc) and Jupyter Book's command line.
+
+    Run while the pages execute, in this process: Sphinx's reading processes are forked from it
+    and find them imported, instead of importing them (4 s) in each process.
+    """
+    package = importlib.import_module("acsr_core")
+    for module in pkgutil.walk_packages(package.__path__, "acsr_core."):
+        importlib.import_module(module.name)
+    importlib.import_module("jupyter_book.cli.main")
 
 
 def main(argv: list[str]) -> int:
@@ -126,7 +145,10 @@ def main(argv: list[str]) -> int:
     timeout = yaml.safe_load((book / "_config.yml").read_text()).get("execute", {}).get("timeout", 900)
     print(f"pages ({jobs} at a time; a page runs only if one of its inputs changed):", flush=True)
     pages = book_cache.pages(book)
+    preload = threading.Thread(target=_import_for_sphinx, daemon=True)
+    preload.start()
     outcomes = book_cache.run(pages, results, build / ".jupyter_cache", jobs, timeout)
+    preload.join()
     failed = [o.docname for o in outcomes if o.status == "failed"]
     ran = sum(o.status == "executed" for o in outcomes)
     print(f"pages: {ran} executed, {len(outcomes) - ran - len(failed)} cached, {len(failed)} failed "
