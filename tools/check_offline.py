@@ -11,6 +11,7 @@ one is the reader's choice, not something the page loads.
 
 from __future__ import annotations
 
+import multiprocessing
 import re
 import sys
 from html.parser import HTMLParser
@@ -45,16 +46,23 @@ class _Loads(HTMLParser):
             self.inline.append(data)
 
 
-def external_loads(html_dir: Path) -> list[str]:
-    """Every external resource a page or stylesheet under ``html_dir`` would load."""
-    problems = []
-    for page in sorted(html_dir.rglob("*.html")):
-        parser = _Loads()
-        parser.feed(page.read_text(encoding="utf-8"))
-        rel = page.relative_to(html_dir)
-        problems += [f"{rel}: <{tag}> loads {url}" for tag, url in parser.loads if EXTERNAL.match(url)]
-        for css in parser.inline:
-            problems += [f"{rel}: inline style loads {url}" for url in CSS_URL.findall(css) if EXTERNAL.match(url)]
+def _page_loads(page: Path, html_dir: Path) -> list[str]:
+    """The external resources one page would load (its tags and its inline styles)."""
+    parser = _Loads()
+    parser.feed(page.read_text(encoding="utf-8"))
+    rel = page.relative_to(html_dir)
+    problems = [f"{rel}: <{tag}> loads {url}" for tag, url in parser.loads if EXTERNAL.match(url)]
+    for css in parser.inline:
+        problems += [f"{rel}: inline style loads {url}" for url in CSS_URL.findall(css) if EXTERNAL.match(url)]
+    return problems
+
+
+def external_loads(html_dir: Path, processes: int = 2) -> list[str]:
+    """Every external resource a page or stylesheet under ``html_dir`` would load (the pages parsed in ``processes``)."""
+    pages = sorted(html_dir.rglob("*.html"), key=lambda page: -page.stat().st_size)  # the largest first: none is parsed alone at the end
+    with multiprocessing.get_context("fork").Pool(processes) as pool:
+        found = pool.starmap(_page_loads, [(page, html_dir) for page in pages], chunksize=1)
+    problems = sorted(p for page in found for p in page)
     for sheet in sorted(html_dir.rglob("*.css")):
         text = sheet.read_text(encoding="utf-8", errors="replace")
         problems += [f"{sheet.relative_to(html_dir)}: loads {url}" for url in CSS_URL.findall(text) if EXTERNAL.match(url)]
