@@ -95,3 +95,8 @@ def test_schedule_starts_the_long_pages_after_the_first_two_unless_a_last_run_te
     assert [p.docname for p in book_cache.schedule(pages, lambda page: 0.0)] == ["p1", "p2", *book_cache.LONG, "p3", "p4", "p5"]
     seconds = {name: float(i) for i, name in enumerate(names)}
     assert [p.docname for p in book_cache.schedule(pages, lambda page: seconds[page.docname])] == names[::-1]
+
+
+def test_the_long_pages_are_pages_of_the_book():
+    """A renamed chapter would drop out of :data:`book_cache.LONG` silently: the build would only be slower."""
+    assert set(book_cache.LONG) <= {page.docname for page in book_cache.pages(ROOT / "book")}
