@@ -208,8 +208,9 @@ def schedule(pages_: list[Page], expected) -> list[Page]:
     one of them running alone, one core idle. A worker takes one only when one of the first two
     has finished, so the model is built once.
     """
-    if any(expected(page) for page in pages_):
-        return sorted(pages_, key=expected, reverse=True)
+    seconds = {page.docname: expected(page) for page in pages_}  # each a lookup in the cache's database: once per page
+    if any(seconds.values()):
+        return sorted(pages_, key=lambda page: seconds[page.docname], reverse=True)
     late = [page for page in pages_ if page.docname not in LONG]
     return late[:2] + [page for page in pages_ if page.docname in LONG] + late[2:]
 

@@ -61,8 +61,8 @@ def external_loads(html_dir: Path, processes: int = 2) -> list[str]:
     """Every external resource a page or stylesheet under ``html_dir`` would load (the pages parsed in ``processes``)."""
     pages = sorted(html_dir.rglob("*.html"), key=lambda page: -page.stat().st_size)  # the largest first: none is parsed alone at the end
     with multiprocessing.get_context("fork").Pool(processes) as pool:
-        found = pool.starmap(_page_loads, [(page, html_dir) for page in pages], chunksize=1)
-    problems = sorted(p for page in found for p in page)
+        found = dict(zip(pages, pool.starmap(_page_loads, [(page, html_dir) for page in pages], chunksize=1)))
+    problems = [problem for page in sorted(found) for problem in found[page]]  # reported in the pages' order, as one by one
     for sheet in sorted(html_dir.rglob("*.css")):
         text = sheet.read_text(encoding="utf-8", errors="replace")
         problems += [f"{sheet.relative_to(html_dir)}: loads {url}" for url in CSS_URL.findall(text) if EXTERNAL.match(url)]
