@@ -48,6 +48,7 @@ from .decoupling import decouple
 from .frequency import frequency_response
 from .robustness import (
     input_disk_margin,
+    may_be_worst,
     perturbed_plant,
     resonance_grid,
     sample_perturbations,
@@ -209,23 +210,15 @@ def _loop_response(controller, problem, grid):
 def disk_margin(controller, problem):
     """The input disk margin (:func:`acsr_core.robustness.input_disk_margin`), mu evaluated where it can be the worst.
 
-    On a frequency grid (uniform, plus a cluster across every resonance of the loop) the structured singular value
-    ``mu(S - I/2)``, ``S = (I + L)^-1``, lies between the spectral radius and
-    the largest singular value of ``S - I/2``; SLICOT's mu bound is computed
-    only at the frequencies whose largest singular value reaches the largest
-    spectral radius of the grid, the only ones where the worst ``mu`` can be.
-    Returns ``None`` if the nominal loop is unstable (no margin).
+    On a frequency grid (uniform, plus a cluster across every resonance of the loop), SLICOT's mu bound is computed
+    only where the worst ``mu(S - I/2)`` can be (:func:`acsr_core.robustness.may_be_worst`, with ``L(j omega)`` the
+    product of the controller's and the plant's responses). Returns ``None`` if the nominal loop is unstable (no margin).
     """
     if not ctl.closed_loop(controller, problem)[1] < 0:
         return None
     grid = _loop_grid(controller.K, problem.pipeline.flexible, controller.omega0)
     L, flexible = _loop_response(controller, problem, grid)
-    eye = np.eye(L.shape[1])
-    M = np.linalg.inv(eye + L) - 0.5 * eye
-    upper = np.linalg.norm(M, 2, axis=(1, 2))
-    lower = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
-    candidates = grid[upper >= lower.max()]
-    return input_disk_margin(flexible, controller.K, list(problem.sensors), list(problem.actuators), candidates)
+    return input_disk_margin(flexible, controller.K, list(problem.sensors), list(problem.actuators), grid[may_be_worst(L)])
 
 
 def delay_margin(controller, problem):

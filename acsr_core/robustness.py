@@ -52,6 +52,7 @@ __all__ = [
     "loop_at_input",
     "resonance_grid",
     "DiskMargin",
+    "may_be_worst",
     "input_disk_margin",
     "perturbed_plant",
     "sample_perturbations",
@@ -238,7 +239,29 @@ class DiskMargin:
     omegas: np.ndarray = dataclasses.field(repr=False)
 
 
-def input_disk_margin(plant, K, sensors, actuators, omegas) -> DiskMargin:
+#: Relative slack of :func:`may_be_worst`: its bounds come from another evaluation of ``S - I/2`` than
+#: ``control.disk_margins``'s (other rounding), and must not drop the worst frequency for that.
+WORST_SLACK = 1e-6
+
+
+def may_be_worst(L_jw) -> np.ndarray:
+    """Where on a grid the structured singular value ``mu(S - I/2)`` of :func:`input_disk_margin` can be largest.
+
+    For one complex scalar uncertainty per channel, ``rho(M) <= mu(M) <=
+    sigma_max(M)`` (spectral radius, largest singular value). The largest
+    ``mu`` of the grid is at least the largest ``rho``; a frequency whose
+    ``sigma_max`` is below that cannot hold it. ``L_jw`` is the loop's
+    response ``L(j omega)``, shape ``(n_omega, m, m)``; the mask is ``True``
+    where ``sigma_max >= (1 - WORST_SLACK) max rho``.
+    """
+    eye = np.eye(L_jw.shape[-1])
+    M = np.linalg.inv(eye + L_jw) - 0.5 * eye
+    upper = np.linalg.norm(M, 2, axis=(1, 2))
+    lower = np.max(np.abs(np.linalg.eigvals(M)), axis=1)
+    return upper >= (1 - WORST_SLACK) * lower.max()
+
+
+def input_disk_margin(plant, K, sensors, actuators, omegas, curve: bool = True) -> DiskMargin:
     """Multivariable disk margin at the plant input of the loop ``u = K y`` (:func:`control.disk_margins`).
 
     ``control.disk_margins`` evaluates the structured singular value (upper
@@ -247,6 +270,9 @@ def input_disk_margin(plant, K, sensors, actuators, omegas) -> DiskMargin:
     its reciprocal, minimised over the grid. A sampled minimum is an upper
     bound of the true margin: use :func:`resonance_grid`. The margin means
     something only if the nominal closed loop is stable; that is checked.
+    With ``curve=False`` the bound is evaluated only where the worst can be
+    (:func:`may_be_worst`, usually a few frequencies of hundreds): the same
+    margin, gain, phase and frequency, bit for bit, for a fraction of the time.
 
     Parameters
     ----------
@@ -260,6 +286,10 @@ def input_disk_margin(plant, K, sensors, actuators, omegas) -> DiskMargin:
         The loop's signals.
     omegas : array_like
         Positive frequencies.
+    curve : bool
+        If True (default) the margin at every frequency of ``omegas``, else only
+        at those :func:`may_be_worst` keeps (``DiskMargin.omegas`` and
+        ``alpha_omega`` then hold those).
 
     Returns
     -------
@@ -281,6 +311,8 @@ def input_disk_margin(plant, K, sensors, actuators, omegas) -> DiskMargin:
     moving = lam[np.abs(lam) > 1e-6 * max(1.0, np.linalg.norm(A_cl, 1))]
     if moving.size and moving.real.max() >= 0:
         raise ValueError(f"the closed loop is unstable (an eigenvalue has real part {moving.real.max():.3g}): no margin")
+    if not curve:
+        omegas = omegas[may_be_worst(frequency_response(L, omegas))]
     alpha, gm, pm = ct.disk_margins(L, omegas, skew=0.0, returnall=True)
     i = int(np.argmin(alpha))
     return DiskMargin(float(alpha[i]), float(np.min(gm)), float(np.min(pm)), float(omegas[i]), alpha, omegas)

@@ -206,6 +206,27 @@ def test_disk_margin_of_a_siso_loop_is_one_over_peak_of_S_minus_half():
         robustness.input_disk_margin(P, K, ["y"], ["u"], np.array([0.0, 1.0]))
 
 
+def test_disk_margin_where_the_worst_can_be_equals_the_whole_curve_bit_for_bit():
+    # a two-channel loop on a lightly damped plant: mu(S - I/2) lies between rho and sigma_max (may_be_worst)
+    sys, *_ = modal_blocks([1.0, 2.3, 3.1], [0.02, 0.01, 0.03], n_in=2, n_out=2, seed=3)
+    plant = ct.ss(sys.A, sys.B, sys.C, sys.D, inputs=["u1", "u2"], outputs=["y1", "y2"])
+    K = ct.ss([], [], [], 0.005 * np.array([[-1.0, 0.5], [0.25, -1.5]]))
+    om = robustness.resonance_grid([plant], 5.0, n_uniform=300)
+    full = robustness.input_disk_margin(plant, K, ["y1", "y2"], ["u1", "u2"], om)
+    worst = robustness.input_disk_margin(plant, K, ["y1", "y2"], ["u1", "u2"], om, curve=False)
+    assert 0 < worst.omegas.size < om.size / 4
+    assert (worst.alpha, worst.gain_margin_db, worst.phase_margin_deg, worst.omega) == \
+        (full.alpha, full.gain_margin_db, full.phase_margin_deg, full.omega)
+    np.testing.assert_array_equal(worst.alpha_omega, full.alpha_omega[np.isin(om, worst.omegas)])
+    # the mask is its definition: sigma_max at least the grid's largest spectral radius (up to the slack)
+    L = frequency_response(robustness.loop_at_input(plant, K, ["y1", "y2"], ["u1", "u2"]), om)
+    M = np.linalg.inv(np.eye(2) + L) - 0.5 * np.eye(2)
+    rho = np.abs(np.linalg.eigvals(M)).max(axis=1)
+    sigma = np.linalg.svd(M, compute_uv=False)[:, 0]
+    np.testing.assert_array_equal(robustness.may_be_worst(L), sigma >= (1 - robustness.WORST_SLACK) * rho.max())
+    assert np.all(rho <= 1 / full.alpha_omega * (1 + 1e-9)) and np.all(1 / full.alpha_omega <= sigma * (1 + 1e-9))
+
+
 def test_resonance_grid_brackets_every_lightly_damped_peak():
     sys, *_ = modal_blocks([1.0, 3.0], [0.001, 0.002])
     grid = robustness.resonance_grid([sys], 5.0, n_uniform=50)

@@ -104,6 +104,15 @@ def test_the_default_disk_margin_is_shared_and_equals_the_computed_one(study):
     assert fresh.alpha == dm.alpha and np.array_equal(fresh.alpha_omega, dm.alpha_omega)
 
 
+@pytest.mark.parametrize("sensor_set", ["I", "III"])
+def test_the_margin_where_the_worst_can_be_is_the_whole_curve_s(study, sensor_set):
+    curve, dm = tables.disk_margin(study, sensor_set, curve=True), tables.disk_margin(study, sensor_set)
+    assert dm.omegas.size < curve.omegas.size / 10
+    assert (dm.alpha, dm.gain_margin_db, dm.phase_margin_deg, dm.omega) == \
+        (curve.alpha, curve.gain_margin_db, curve.phase_margin_deg, curve.omega)
+    np.testing.assert_array_equal(dm.alpha_omega, curve.alpha_omega[np.isin(curve.omegas, dm.omegas)])
+
+
 def test_the_cache_key_covers_the_package_the_data_and_the_lock():
     assert {p.name for p in io._INPUTS} == {"acsr_core", "data", "environment.lock"}
     assert len(io.inputs_digest()) == 16

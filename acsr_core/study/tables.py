@@ -520,26 +520,30 @@ def robustness_speed_summary(study: Study, sweep: pd.DataFrame | None = None, **
     return pd.DataFrame(rows)
 
 
-def disk_margin(study: Study, sensor_set="I", result=None, on=None, stop_at_stable: bool = False) -> robustness.DiskMargin:
+def disk_margin(study: Study, sensor_set="I", result=None, on=None, stop_at_stable: bool = False,
+                curve: bool = False) -> robustness.DiskMargin:
     """The input disk margin of a set's controller (default: at its smallest stable order) on its flexible part, or on ``on``.
 
     The default loop's margin is computed once per study and build (:meth:`~acsr_core.study.context.Study.shared`):
     chapters 9, 11 and 12 all ask for it. ``stop_at_stable``: that loop taken from the search that stops there
-    (:meth:`~acsr_core.study.context.Study.set_study`; the same loop, so the same margin).
+    (:meth:`~acsr_core.study.context.Study.set_study`; the same loop, so the same margin). ``curve``: the margin at
+    every frequency of the grid, for a plot; else only where the worst can be (the same margin,
+    :func:`acsr_core.robustness.input_disk_margin`).
     """
-    if result is None and on is None:
+    if result is None and on is None and not curve:
         nodes = study.nodes(sensor_set)
         return study.shared(f"disk_margin_{'-'.join(map(str, nodes))}",
                             lambda: _disk_margin(study, nodes, study.set_study(nodes, stop_at_stable=stop_at_stable).result, None))
-    return _disk_margin(study, sensor_set, result, on)
+    return _disk_margin(study, sensor_set, result, on, curve)
 
 
-def _disk_margin(study: Study, sensor_set, result, on) -> robustness.DiskMargin:
+def _disk_margin(study: Study, sensor_set, result, on, curve: bool = False) -> robustness.DiskMargin:
     pipe = study.pipeline(sensor_set)
     result = study.set_study(sensor_set).result if result is None else result
     flex = pipe.decoupled.flexible
     grid = robustness.resonance_grid([result.closed_loop, flex], 20.0, n_uniform=150, n_per_pole=5)
-    return robustness.input_disk_margin(flex if on is None else on, result.design.K, pipe.sensors, pipe.actuators, grid)
+    return robustness.input_disk_margin(flex if on is None else on, result.design.K, pipe.sensors, pipe.actuators, grid,
+                                        curve=curve)
 
 
 def monte_carlo(study: Study, n_samples: int = 200, seed: int = 2002, frequency_spread: float = 0.02,
