@@ -24,10 +24,10 @@ import hashlib
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
+import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: benchmarks (chapter 13 imports ``benchmarks.scale``; the performance page shows their
 #: output), the SLICOT models they read, the environment (the lock) and this machinery.
 CODE = ("acsr_core", "data", "benchmarks", "tests/data", "environment.lock", "pyproject.toml",
-        "tools/book_cache.py", "tools/run_notebooks.py", "tools/warm_kernel.py")
+        "tools/book_cache.py", "tools/run_notebooks.py", "tools/warm_kernel.py", "tools/warm_server.py")
 
 #: The quick benchmark's tables (``python -m benchmarks --quick``), which the build writes when
 #: they are missing or were measured on other code.
@@ -154,24 +154,49 @@ def _copy(source: Path, target: Path) -> None:
 THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
-def _execute(path: str, nb_json: str, results: str, timeout: int):
-    """In a worker process: execute a page with ``ACSR_RESULTS=results``; (executed notebook or None, seconds, error)."""
+def _execute(path: str, nb_json: str, results: str, timeout: int, environ: dict):
+    """In a worker process: execute a page with ``environ`` and ``ACSR_RESULTS=results``; (executed notebook or None, seconds, error)."""
     import nbformat
 
     start = time.perf_counter()
     try:
-        nb = warm_kernel.execute(Path(path), nbformat.reads(nb_json, as_version=4), timeout, {"ACSR_RESULTS": results})
+        nb = warm_kernel.execute(Path(path), nbformat.reads(nb_json, as_version=4), timeout,
+                                 {**environ, **THREADS, "ACSR_RESULTS": results})
     except Exception as error:  # a failing cell, a kernel that died, a time-out: reported, never cached
         return None, time.perf_counter() - start, str(error)
     return nbformat.writes(nb), time.perf_counter() - start, ""
 
 
-def _quick_benchmark(results: str):
-    """In a worker process: ``python -m benchmarks --quick`` into ``results``; (None, seconds, error)."""
+def _quick_benchmark(results: str, environ: dict):
+    """In a worker process: ``python -m benchmarks --quick`` into ``results``; (None, seconds, error).
+
+    It runs in a process forked from the worker, which has imported what it needs (3 s less than
+    a new interpreter); the worker itself stays as it was.
+    """
     start = time.perf_counter()
-    env = {**os.environ, **THREADS, "ACSR_RESULTS": results}
-    done = subprocess.run([sys.executable, "-m", "benchmarks", "--quick"], cwd=ROOT, env=env, capture_output=True, text=True)
-    return None, time.perf_counter() - start, (done.stdout + done.stderr)[-3000:] if done.returncode else ""
+    with tempfile.TemporaryFile() as output:
+        child = os.fork()
+        if child == 0:  # nothing in this branch may return into the worker
+            status = 1
+            try:
+                os.dup2(output.fileno(), 1)
+                os.dup2(output.fileno(), 2)
+                os.chdir(ROOT)
+                sys.path.insert(0, str(ROOT))
+                os.environ.update({**environ, **THREADS, "ACSR_RESULTS": results})
+                from benchmarks.__main__ import main
+
+                status = main(["--quick"])
+            except BaseException:
+                traceback.print_exc()
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(status)
+        _, status = os.waitpid(child, 0)
+        output.seek(0)
+        text = output.read().decode(errors="replace")
+    return None, time.perf_counter() - start, (text[-3000:] or f"wait status {status}") if status else ""
 
 
 def bench_is_current(results: Path, code: str) -> bool:
@@ -221,8 +246,9 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
 
     A page whose record matches its key (:func:`page_key`) has its files copied back; every
     other page is executed, ``jobs`` at a time, in the order of :func:`schedule`, and cached if
-    it succeeded. The pages run on kernels forked from ``jobs`` fresh worker processes that have
-    imported ``warm`` (:mod:`warm_kernel`). If a page reads the quick benchmark's tables and they
+    it succeeded. The pages run on kernels forked from ``jobs`` worker processes that have
+    imported ``warm`` (:mod:`warm_kernel`), themselves forked from a fresh process (multiprocessing's
+    fork server) that imported it once. If a page reads the quick benchmark's tables and they
     are not current (:func:`bench_is_current`), the benchmark runs first. One line per page is logged.
     """
     import nbformat
@@ -258,7 +284,7 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         for name in READS.get(page.docname, ()):
             if (results / name).is_file():
                 shutil.copyfile(results / name, folder / name)
-        running[pool.submit(_execute, str(page.path), nbformat.writes(page.nb), str(folder), timeout)] = (page, key, folder)
+        running[pool.submit(_execute, str(page.path), nbformat.writes(page.nb), str(folder), timeout, environ)] = (page, key, folder)
 
     def finish(page: Page, key: str, folder: Path, nb_json, seconds: float, error: str) -> None:
         if error:
@@ -277,11 +303,17 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         record = _match(cache, page.nb)
         return record.data.get("execution_seconds", 0.0) if record is not None else 0.0
 
+    # The workers are forked from one fresh process, the fork server, which imports WARM for all of them
+    # (warm_server) if it is not running yet and this is the project's folder (else each worker does).
+    # It keeps the environment it started with: each page gets this process's, as it is now.
+    context, environ = get_context("forkserver"), dict(os.environ)
+    if tuple(warm) == warm_kernel.WARM:
+        context.set_forkserver_preload(["tools.warm_server"])
     with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
-            ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=warm_kernel.warm,
+            ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=warm_kernel.warm,
                                 initargs=(warm, THREADS)) as pool:
         if after_bench and not bench_is_current(results, code):
-            running[pool.submit(_quick_benchmark, str(results))] = None
+            running[pool.submit(_quick_benchmark, str(results), environ)] = None
         else:
             first, after_bench = first + after_bench, []
         for page in schedule(first, expected):
