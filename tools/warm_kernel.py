@@ -2,7 +2,8 @@
 
 A launched kernel spends about 5 s starting IPython and importing numpy, scipy, control, pandas,
 matplotlib and ``acsr_core`` before a page's first line runs. The book's page workers
-(:mod:`book_cache`) are fresh interpreters that call :func:`warm` once, importing :data:`WARM`.
+(:mod:`book_cache`) call :func:`warm` once, importing :data:`WARM` (they are forked from a fresh
+interpreter that has already done so, :mod:`warm_server`, and find it imported).
 For each page, :func:`execute` then forks two processes from the worker:
 
 - a client, which forks the kernel and runs the page on it with nbclient, as on a launched kernel;
