@@ -4,6 +4,7 @@ Its inputs: its code, the code key (``acsr_core/``, ``data/``, the lock, ...) an
 files it declares. What it writes to the results folder comes back from the cache.
 """
 
+import multiprocessing.forkserver
 import sys
 from pathlib import Path
 
@@ -46,6 +47,7 @@ def book(tmp_path, monkeypatch):
 
 def _run(book: Path, results: Path) -> dict:
     outcomes = book_cache.run(book_cache.pages(book), results, book.parent / "cache", jobs=2, log=lambda *a, **k: None, warm=())
+    assert multiprocessing.forkserver._forkserver._forkserver_pid is None  # the workers' fork server stopped and reaped
     return {o.docname: o.status for o in outcomes}
 
 

@@ -304,29 +304,50 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         return record.data.get("execution_seconds", 0.0) if record is not None else 0.0
 
     # The workers are forked from one fresh process, the fork server, which imports WARM for all of them
-    # (warm_server) if it is not running yet and this is the project's folder (else each worker does).
+    # (warm_server) if this is the project's folder (else each worker does), and stops at the end.
     # It keeps the environment it started with: each page gets this process's, as it is now.
     context, environ = get_context("forkserver"), dict(os.environ)
-    if tuple(warm) == warm_kernel.WARM:
-        context.set_forkserver_preload(["tools.warm_server"])
-    with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
-            ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=warm_kernel.warm,
-                                initargs=(warm, THREADS)) as pool:
-        if after_bench and not bench_is_current(results, code):
-            running[pool.submit(_quick_benchmark, str(results), environ)] = None
-        else:
-            first, after_bench = first + after_bench, []
-        for page in schedule(first, expected):
-            start(pool, page, Path(scratch))
-        while running:
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for future in done:
-                task = running.pop(future)
-                if task is None:
-                    _, seconds, error = future.result()
-                    report(Outcome("quick benchmark", "failed" if error else "executed", seconds, BENCH, error))
-                    for page in after_bench:
-                        start(pool, page, Path(scratch))
-                else:
-                    finish(*task, *future.result())
+    context.set_forkserver_preload(["tools.warm_server"] if tuple(warm) == warm_kernel.WARM else [])
+    try:
+        with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
+                ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=warm_kernel.warm,
+                                    initargs=(warm, THREADS)) as pool:
+            if after_bench and not bench_is_current(results, code):
+                running[pool.submit(_quick_benchmark, str(results), environ)] = None
+            else:
+                first, after_bench = first + after_bench, []
+            for page in schedule(first, expected):
+                start(pool, page, Path(scratch))
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    task = running.pop(future)
+                    if task is None:
+                        _, seconds, error = future.result()
+                        report(Outcome("quick benchmark", "failed" if error else "executed", seconds, BENCH, error))
+                        for page in after_bench:
+                            start(pool, page, Path(scratch))
+                    else:
+                        finish(*task, *future.result())
+    finally:
+        _stop_fork_server()
     return outcomes
+
+
+def _stop_fork_server() -> None:
+    """Stop multiprocessing's fork server once the workers are done, and reap it (a later run starts a new one).
+
+    Left running, it would hold its imports' memory through Sphinx, outlive this process, and
+    take the CPU time of every page out of this process's account of its children (``make bench-build``).
+    It exits when the last holder of its "alive" pipe closes it; the workers have. The attributes
+    are Python 3.11's (3.12 has ``_stop``); with others this does nothing.
+    """
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    pid, alive = getattr(server, "_forkserver_pid", None), getattr(server, "_forkserver_alive_fd", None)
+    if pid is None or alive is None:
+        return
+    os.close(alive)
+    os.waitpid(pid, 0)
+    server._forkserver_pid = server._forkserver_alive_fd = server._forkserver_address = None
