@@ -340,7 +340,7 @@ def _stop_fork_server() -> None:
     Left running, it would hold its imports' memory through Sphinx, outlive this process, and
     take the CPU time of every page out of this process's account of its children (``make bench-build``).
     It exits when the last holder of its "alive" pipe closes it; the workers have. The attributes
-    are Python 3.11's (3.12 has ``_stop``); with others this does nothing.
+    are Python 3.11's; where they are missing this does nothing.
     """
     from multiprocessing import forkserver
 
