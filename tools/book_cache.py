@@ -160,8 +160,7 @@ def _execute(path: str, nb_json: str, results: str, timeout: int, environ: dict)
 
     start = time.perf_counter()
     try:
-        nb = warm_kernel.execute(Path(path), nbformat.reads(nb_json, as_version=4), timeout,
-                                 {**environ, **THREADS, "ACSR_RESULTS": results})
+        nb = warm_kernel.execute(Path(path), nbformat.reads(nb_json, as_version=4), timeout, {**environ, "ACSR_RESULTS": results})
     except Exception as error:  # a failing cell, a kernel that died, a time-out: reported, never cached
         return None, time.perf_counter() - start, str(error)
     return nbformat.writes(nb), time.perf_counter() - start, ""
@@ -183,7 +182,7 @@ def _quick_benchmark(results: str, environ: dict):
                 os.dup2(output.fileno(), 2)
                 os.chdir(ROOT)
                 sys.path.insert(0, str(ROOT))
-                os.environ.update({**environ, **THREADS, "ACSR_RESULTS": results})
+                os.environ.update({**environ, "ACSR_RESULTS": results})
                 from benchmarks.__main__ import main
 
                 status = main(["--quick"])
@@ -305,8 +304,8 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
 
     # The workers are forked from one fresh process, the fork server, which imports WARM for all of them
     # (warm_server) if this is the project's folder (else each worker does), and stops at the end.
-    # It keeps the environment it started with: each page gets this process's, as it is now.
-    context, environ = get_context("forkserver"), dict(os.environ)
+    # It keeps the environment it started with: each page gets this process's, as it is now (with THREADS).
+    context, environ = get_context("forkserver"), {**os.environ, **THREADS}
     context.set_forkserver_preload(["tools.warm_server"] if tuple(warm) == warm_kernel.WARM else [])
     try:
         with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
