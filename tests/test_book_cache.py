@@ -5,6 +5,7 @@ files it declares. What it writes to the results folder comes back from the cach
 """
 
 import multiprocessing.forkserver
+import os
 import sys
 from pathlib import Path
 
@@ -49,6 +50,15 @@ def _run(book: Path, results: Path) -> dict:
     outcomes = book_cache.run(book_cache.pages(book), results, book.parent / "cache", jobs=2, log=lambda *a, **k: None, warm=())
     assert multiprocessing.forkserver._forkserver._forkserver_pid is None  # the workers' fork server stopped and reaped
     return {o.docname: o.status for o in outcomes}
+
+
+def test_workers_started_before_the_run_are_the_ones_it_uses_and_stops(book, tmp_path):
+    book_cache.start_workers(warm=())  # as make book does from nothing, before it reads the pages
+    server = multiprocessing.forkserver._forkserver._forkserver_pid
+    os.kill(server, 0)  # running before any page is asked for
+    assert _run(book, tmp_path / "results") == {"a": "executed", "b": "executed"}
+    with pytest.raises(ProcessLookupError):  # the run's workers came from it, and it was stopped and reaped with them
+        os.kill(server, 0)
 
 
 def _seen_by_b(book: Path, cache: Path) -> str:

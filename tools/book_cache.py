@@ -302,11 +302,10 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         record = _match(cache, page.nb)
         return record.data.get("execution_seconds", 0.0) if record is not None else 0.0
 
-    # The workers are forked from one fresh process, the fork server, which imports WARM for all of them
-    # (warm_server) if this is the project's folder (else each worker does), and stops at the end.
-    # It keeps the environment it started with: each page gets this process's, as it is now (with THREADS).
-    context, environ = get_context("forkserver"), {**os.environ, **THREADS}
-    context.set_forkserver_preload(["tools.warm_server"] if tuple(warm) == warm_kernel.WARM else [])
+    # The workers are forked from one fresh process, the fork server (_fork_server: started by start_workers
+    # or at the first page executed), which stops at the end. It keeps the environment it started with: each
+    # page gets this process's, as it is now (with THREADS).
+    context, environ = _fork_server(warm), {**os.environ, **THREADS}
     try:
         with tempfile.TemporaryDirectory(prefix="acsr-pages-") as scratch, \
                 ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=warm_kernel.warm,
@@ -331,6 +330,26 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
     finally:
         _stop_fork_server()
     return outcomes
+
+
+def _fork_server(warm):
+    """The multiprocessing context of :func:`run`'s workers: forked from a fork server that imports ``warm`` once.
+
+    It does (:mod:`warm_server`) if ``warm`` is :data:`warm_kernel.WARM` and this is the project's
+    folder; else each worker imports it. The server starts when the first worker is asked for.
+    """
+    context = get_context("forkserver")
+    context.set_forkserver_preload(["tools.warm_server"] if tuple(warm) == warm_kernel.WARM else [])
+    return context
+
+
+def start_workers(warm=warm_kernel.WARM) -> None:
+    """Start :func:`run`'s fork server now, not at the first page executed: its imports take seconds, and
+    a caller that knows pages will run (``make book`` from nothing) does its own work meanwhile."""
+    from multiprocessing import forkserver
+
+    _fork_server(warm)
+    forkserver.ensure_running()
 
 
 def _stop_fork_server() -> None:

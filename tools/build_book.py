@@ -137,6 +137,8 @@ def main(argv: list[str]) -> int:
     if up_to_date(stamp, key, results, build / "html"):
         print(f"book: up to date, nothing it is built from has changed ({build / 'html' / 'index.html'})")
         return 0
+    if not (build / ".jupyter_cache").is_dir():  # from nothing, every page runs: their workers import meanwhile
+        book_cache.start_workers()
     build.mkdir(parents=True, exist_ok=True)
     stamp_path.write_text(json.dumps({**stamp, "key": None}))  # not up to date until this build succeeds; what it produced stays known
 
