@@ -172,4 +172,9 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    status = main(sys.argv[1:])
+    # Everything is written and closed. The interpreter's teardown (freeing Sphinx's environment, the
+    # doctrees and every module, a second of one core after each build) is skipped.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
