@@ -72,6 +72,7 @@ __all__ = [
     "monte_carlo",
     "SpeedSweep",
     "speed_sweep",
+    "speed_sweeps",
     "metrics",
     "Comparison",
     "compare",
@@ -461,8 +462,23 @@ def speed_sweep(controller, problem, speed_ratios, retune=False) -> SpeedSweep:
 
 # --------------------------------------------------------------------------- one row per controller
 
-def metrics(controller, problem, perts: Perturbations, speed_ratios, tracking_ratios=None) -> dict:
-    """Every metric of chapter 14 for one controller, as one table row (physical units where named)."""
+def speed_sweeps(controller, problem, speed_ratios, tracking_ratios=None) -> tuple:
+    """The two sweeps of :func:`speed_sweep` that :func:`metrics` reports: ``(fixed, tracking)``.
+
+    ``tracking`` (``omega0`` retuned at ``tracking_ratios``) is ``None`` without ``tracking_ratios``
+    or for a method not in :data:`acsr_core.controllers.RETUNABLE`.
+    """
+    fixed = speed_sweep(controller, problem, speed_ratios)
+    if tracking_ratios is None or controller.method not in ctl.RETUNABLE:
+        return fixed, None
+    return fixed, speed_sweep(controller, problem, tracking_ratios, retune=True)
+
+
+def metrics(controller, problem, perts: Perturbations, speed_ratios, tracking_ratios=None, sweeps=None) -> dict:
+    """Every metric of chapter 14 for one controller, as one table row (physical units where named).
+
+    ``sweeps``: the :func:`speed_sweeps` of the same arguments, if already computed.
+    """
     nom = nominal(controller, problem)
     worst_pole, verdict = controller_poles(controller.K)
     row = {
@@ -498,13 +514,9 @@ def metrics(controller, problem, perts: Perturbations, speed_ratios, tracking_ra
         "mc_peak_ratio_median": float(np.nanmedian(mc.peak_ratio)) if ok else math.nan,
         "mc_peak_ratio_max": float(np.nanmax(mc.peak_ratio)) if ok else math.nan,
     })
-    fixed = speed_sweep(controller, problem, speed_ratios)
+    fixed, track = sweeps or speed_sweeps(controller, problem, speed_ratios, tracking_ratios)
     row["speed_worst_node_fixed"] = float(fixed.worst_node_ratio.max())
-    if tracking_ratios is not None and controller.method in ctl.RETUNABLE:
-        track = speed_sweep(controller, problem, tracking_ratios, retune=True)
-        row["speed_worst_node_tracking"] = float(track.worst_node_ratio.max())
-    else:
-        row["speed_worst_node_tracking"] = math.nan
+    row["speed_worst_node_tracking"] = math.nan if track is None else float(track.worst_node_ratio.max())
     row["design_seconds"] = controller.seconds
     return row
 
@@ -524,12 +536,16 @@ class Comparison:
         ``{(set, sensor_kind): Problem}``.
     perturbations : Perturbations
         The Monte Carlo plants.
+    sweeps : dict
+        ``{(set, method, sensor_kind): (fixed, tracking)}``: the :func:`speed_sweeps` behind each
+        row's speed columns (``tracking`` is ``None`` for a method not retuned).
     """
 
     rows: list
     controllers: dict = field(repr=False)
     problems: dict = field(repr=False)
     perturbations: Perturbations = field(repr=False)
+    sweeps: dict = field(repr=False)
 
 
 #: The methods whose evaluation takes longest (order-54 and order-40 controllers, redesigned at every tracked speed):
@@ -547,20 +563,21 @@ def _paper_order(key):
 
 
 def _evaluate(job):
-    """Design and evaluate one job; the controller travels back as arrays (a StateSpace does not pickle)."""
+    """Design and evaluate one job: (controller as arrays (a StateSpace does not pickle), row, sweeps)."""
     label, method, kind = job
     shared = _SHARED
     pb = shared["problems"][label, kind]
     try:
         c = ctl.design(method, pb, **shared["options"].get(method, {}))
     except ValueError as error:
-        return None, {"set": label, "method": method, "sensors": kind, "note": f"design failed: {error}"}
-    row = {"set": label, **metrics(c, pb, shared["perturbations"], shared["speed_ratios"], shared["tracking_ratios"]),
+        return None, {"set": label, "method": method, "sensors": kind, "note": f"design failed: {error}"}, None
+    sweeps = speed_sweeps(c, pb, shared["speed_ratios"], shared["tracking_ratios"])
+    row = {"set": label, **metrics(c, pb, shared["perturbations"], shared["speed_ratios"], shared["tracking_ratios"], sweeps),
            "note": ""}
     K = c.K
     packed = {"matrices": tuple(np.asarray(m, dtype=float) for m in (K.A, K.B, K.C, K.D)),
               "fields": {f: getattr(c, f) for f in ("method", "omega0", "design_order", "settings", "seconds", "info")}}
-    return packed, row
+    return packed, row, sweeps
 
 
 def _unpack(packed, problem):
@@ -635,9 +652,10 @@ def compare(model, sets, omega0, F_z, methods=tuple(ctl.METHODS), accelerometer_
             results[i] = result
     finally:
         _SHARED.clear()
-    controllers = {job: _unpack(packed, problems[job[0], job[2]]) for job, (packed, _) in zip(jobs, results)
+    controllers = {job: _unpack(packed, problems[job[0], job[2]]) for job, (packed, _, _) in zip(jobs, results)
                    if packed is not None}
-    return Comparison([row for _, row in results], controllers, problems, perts)
+    sweeps = {job: swept for job, (_, _, swept) in zip(jobs, results) if swept is not None}
+    return Comparison([row for _, row, _ in results], controllers, problems, perts, sweeps)
 
 
 def table(comparison: Comparison):

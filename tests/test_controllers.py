@@ -293,3 +293,22 @@ def test_compare_rows_do_not_depend_on_the_workers_or_their_order():
     assert [r["method"] for r in one.rows] == ["paper", "lqg", "hhc"]
     frames = [comparison.table(c).drop(columns="design_seconds") for c in (one, two)]
     pd.testing.assert_frame_equal(*frames, check_exact=True)
+
+
+def test_compare_keeps_the_sweeps_behind_the_speed_columns():
+    """``Comparison.sweeps`` are the rows' sweeps, bit for bit: chapter 14 draws them instead of sweeping again."""
+    table, model, sets, pb = study()
+    nu, tracking = np.linspace(0.95, 1.05, 3), np.linspace(0.97, 1.03, 2)
+    result = comparison.compare(model, {"I": sets["I"]}, pb.omega0, pb.F_z, methods=("paper", "youla"), n_samples=2,
+                                seed=2002, speed_ratios=nu, tracking_ratios=tracking)
+    for row in result.rows:
+        job = ("I", row["method"], "displacement")
+        fixed, track = result.sweeps[job]
+        again = comparison.speed_sweeps(result.controllers[job], result.problems["I", "displacement"], nu, tracking)
+        np.testing.assert_array_equal(fixed.worst_node_ratio, again[0].worst_node_ratio)
+        assert row["speed_worst_node_fixed"] == fixed.worst_node_ratio.max()
+        if row["method"] == "youla":  # not retuned
+            assert track is None and again[1] is None and np.isnan(row["speed_worst_node_tracking"])
+        else:
+            np.testing.assert_array_equal(track.worst_node_ratio, again[1].worst_node_ratio)
+            assert row["speed_worst_node_tracking"] == track.worst_node_ratio.max()
