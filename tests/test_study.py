@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from acsr_core import data
+from acsr_core import data, robustness
 from acsr_core.study import SETS, Study, io, ledger, load, tables
 
 
@@ -111,6 +111,32 @@ def test_the_margin_where_the_worst_can_be_is_the_whole_curve_s(study, sensor_se
     assert (dm.alpha, dm.gain_margin_db, dm.phase_margin_deg, dm.omega) == \
         (curve.alpha, curve.gain_margin_db, curve.phase_margin_deg, curve.omega)
     np.testing.assert_array_equal(dm.alpha_omega, curve.alpha_omega[np.isin(curve.omegas, dm.omegas)])
+
+
+def test_a_monte_carlo_column_is_shared_by_controller_and_equals_the_joint_one(study, tmp_path, monkeypatch):
+    """Each controller's column is stored under its digest: computed alone, with others or read back, the same bits."""
+    monkeypatch.setenv("ACSR_CACHE", str(tmp_path))
+    probe = Study(study.model, study.fe, update=study.update, cache_key="probe_key")
+    controllers = {k: (study.set_study(k).result.design.K, study.pipeline(k).sensors) for k in SETS}
+    draws = dict(n_samples=3, seed=2002, frequency_spread=0.02, damping_range=(0.5, 2.0))
+    joint = robustness.monte_carlo_stability(study.model, controllers, **draws)
+    closed, close = [], robustness.monte_carlo_stability
+    monkeypatch.setattr(robustness, "monte_carlo_stability", lambda model, cs, *a: closed.append(tuple(cs)) or close(model, cs, *a))
+    one = tables._monte_carlo(probe, {"first": controllers["II"]}, **draws)  # II alone, stored
+    both = tables._monte_carlo(probe, {"a": controllers["I"], "b": controllers["II"]}, **draws)  # II read back
+    assert closed == [("first",), ("a",)] and len(list(tmp_path.glob("*/monte_carlo_*.pkl"))) == 2
+    np.testing.assert_array_equal(one.max_real[:, 0], joint.max_real[:, 1])
+    np.testing.assert_array_equal(both.max_real, joint.max_real[:, :2])
+    np.testing.assert_array_equal(both.frequency_scale, joint.frequency_scale)
+    assert both.names == ("a", "b")
+
+
+def test_chapters_9_and_11_close_the_same_paper_designs(study):
+    """The first stable order of a search that stops there gives chapter 9's controller bit for bit: one Monte-Carlo column each."""
+    for k in SETS:
+        full, first = study.set_study(k).result.design.K, study.set_study(k, stop_at_stable=True).result.design.K
+        sensors = study.pipeline(k).sensors
+        assert tables._controller_digest(full, sensors) == tables._controller_digest(first, sensors)
 
 
 def test_the_cache_key_covers_the_package_the_data_and_the_lock():

@@ -146,6 +146,10 @@ class Study:
             return self.memo(name, compute)
         return self.memo(name, lambda: io.cached(f"{name}_{self.cache_key}", compute))
 
+    def stored(self, name: str) -> bool:
+        """Whether :meth:`shared` holds ``name`` already: in this process, or on disk under the study's key."""
+        return name in self._memo or (self.cache_key is not None and io.is_cached(f"{name}_{self.cache_key}"))
+
     def nodes(self, sensor_set) -> tuple:
         """Sensor nodes of a set name (``"I"``, ``"II"``, ``"III"``) or of a sequence of nodes."""
         if isinstance(sensor_set, str):

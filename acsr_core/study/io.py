@@ -24,7 +24,7 @@ import numpy as np
 
 from ..data import DATA_DIR, PROJECT_ROOT
 
-__all__ = ["results_dir", "write_table", "read_table", "export_model", "read_model", "written", "inputs_digest", "cache_dir", "cached"]
+__all__ = ["results_dir", "write_table", "read_table", "export_model", "read_model", "written", "inputs_digest", "cache_dir", "cached", "is_cached"]
 
 #: Every file this process wrote through this module, in the order first written (the chapter's manifest).
 _WRITTEN: list[Path] = []
@@ -172,6 +172,15 @@ def _reduce_statespace(sys):
                          list(sys.input_labels), list(sys.output_labels), list(sys.state_labels), sys.name)
 
 
+def _cached_path(name: str) -> Path:
+    return cache_dir() / inputs_digest() / f"{name}.pkl"
+
+
+def is_cached(name: str) -> bool:
+    """Whether :func:`cached` holds ``name``, computed from the current inputs."""
+    return _cached_path(name).is_file()
+
+
 def cached(name: str, compute):
     """``compute()``, stored under the cache folder of the current :func:`inputs_digest` and read back from then on.
 
@@ -182,8 +191,8 @@ def cached(name: str, compute):
     removed) and nothing computed from other inputs is ever read. Files are
     written atomically; a stored value is the computed one, bit for bit.
     """
-    folder = cache_dir() / inputs_digest()
-    path = folder / f"{name}.pkl"
+    path = _cached_path(name)
+    folder = path.parent
     if path.is_file():
         with open(path, "rb") as handle:
             return pickle.load(handle)

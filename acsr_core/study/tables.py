@@ -10,6 +10,8 @@ Each function takes the study and the options its chapter exposes in its
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import pandas as pd
 
@@ -546,17 +548,45 @@ def _disk_margin(study: Study, sensor_set, result, on, curve: bool = False) -> r
                                         curve=curve)
 
 
+def _controller_digest(K, sensors) -> str:
+    """A digest of a controller's matrices (shapes and bits) and of its sensors."""
+    h = hashlib.sha256(" ".join(sensors).encode())
+    for M in (K.A, K.B, K.C, K.D):
+        M = np.ascontiguousarray(M, dtype=float)
+        h.update(repr(M.shape).encode() + M.tobytes())
+    return h.hexdigest()[:16]
+
+
+def _monte_carlo(study: Study, controllers: dict, n_samples: int, seed: int, frequency_spread: float,
+                 damping_range) -> robustness.MonteCarlo:
+    """:func:`acsr_core.robustness.monte_carlo_stability` of ``controllers`` (``{name: (K, sensors)}``), each column shared.
+
+    A controller's column depends on that controller alone (every controller meets the same seeded
+    plants), so it is stored (``Study.shared``) under a digest of the controller's matrices and
+    sensors: chapters 9 and 11 both close the paper's three designs (found by searches of their own,
+    the same bits), and the second reads what the first computed. The missing columns are computed together.
+    """
+    draws = f"{n_samples}_{seed}_{frequency_spread!r}_{damping_range[0]!r}-{damping_range[1]!r}"
+    names = {k: f"monte_carlo_{_controller_digest(K, sensors)}_{draws}" for k, (K, sensors) in controllers.items()}
+    missing = {k: c for k, c in controllers.items() if not study.stored(names[k])}
+    fresh = {}
+    if missing:
+        mc = robustness.monte_carlo_stability(study.model, missing, n_samples, seed, frequency_spread, damping_range)
+        fresh = dict(zip(mc.names, mc.max_real.T))
+    columns = [study.shared(names[k], lambda k=k: fresh[k]) for k in controllers]
+    fs, ds = robustness.sample_perturbations(n_samples, study.model.fuselage.omega.size, seed, frequency_spread, damping_range)
+    return robustness.MonteCarlo(tuple(controllers), np.column_stack(columns), fs, ds)
+
+
 def monte_carlo(study: Study, n_samples: int = 200, seed: int = 2002, frequency_spread: float = 0.02,
                 damping_range=(0.5, 2.0)) -> robustness.MonteCarlo:
-    """Every set's controller closed on the same seeded perturbed plants (:func:`acsr_core.robustness.monte_carlo_stability`)."""
-    sets = "_".join("-".join(map(str, study.nodes(k))) for k in SETS)
-    name = f"monte_carlo_{sets}_{n_samples}_{seed}_{frequency_spread!r}_{damping_range[0]!r}-{damping_range[1]!r}"
+    """Every set's controller closed on the same seeded perturbed plants (:func:`acsr_core.robustness.monte_carlo_stability`).
 
-    def compute():
-        controllers = {k: (study.set_study(k).result.design.K, study.pipeline(k).sensors) for k in SETS}
-        return robustness.monte_carlo_stability(study.model, controllers, n_samples, seed, frequency_spread, damping_range)
-
-    return study.shared(name, compute)  # chapters 9 and 12 both ask for it
+    Each set's column is stored under a digest of its controller and read back by every chapter that
+    closes the same design on the same plants (chapters 9, 11 and 12).
+    """
+    controllers = {k: (study.set_study(k).result.design.K, study.pipeline(k).sensors) for k in SETS}
+    return _monte_carlo(study, controllers, n_samples, seed, frequency_spread, damping_range)
 
 
 def monte_carlo_table(study: Study, n_samples: int = 200, seed: int = 2002, frequency_spread: float = 0.02,
@@ -991,7 +1021,7 @@ def best_sensors_robustness(study: Study, table: pd.DataFrame | None = None, n_s
     results = {k: study.set_study(n, stop_at_stable=True).result for k, n in nodes.items()}
     stable = {k: n for k, n in nodes.items() if results[k] is not None}
     controllers = {k: (results[k].design.K, study.pipeline(n).sensors) for k, n in stable.items()}
-    mc = robustness.monte_carlo_stability(study.model, controllers, n_samples, seed, frequency_spread, damping_range)
+    mc = _monte_carlo(study, controllers, n_samples, seed, frequency_spread, damping_range)
     survival = mc.fraction_stable()
     out = table.copy()
     out["disk_margin"] = [disk_margin(study, nodes[k], stop_at_stable=True).alpha if k in stable else np.nan for k in out.set]
