@@ -128,18 +128,6 @@ def test_a_forked_kernel_runs_a_page_as_a_launched_one(tmp_path, monkeypatch):
     assert launched.cells[3].outputs[0]["text"] == "False\n"
 
 
-@pytest.mark.slow
-def test_a_forked_kernel_starts_on_its_workers_imports(tmp_path):
-    """warm() imports what every kernel imports as it starts (MACHINERY): a page's kernel imports none of ipykernel's own."""
-    path, probe = tmp_path / "page.ipynb", tmp_path / "modules.json"
-    nb = _notebook(path, f"import json, sys\njson.dump(sorted(sys.modules), open({str(probe)!r}, 'w'))")
-    with ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=warm_kernel.warm, initargs=((),)) as worker:
-        warmed = set(worker.submit(eval, "sorted(__import__('sys').modules)").result())
-        worker.submit(warm_kernel.execute, path, nb, 60, {}).result()
-    started = {m for m in set(json.loads(probe.read_text())) - warmed if m.split(".")[0] in ("ipykernel", "debugpy", "pydevd", "nbclient")}
-    assert "ipykernel.debugger" in warmed and not started
-
-
 def test_warming_a_process_that_has_imported_matplotlib_is_refused(monkeypatch):
     """Its figures would not reach the page: matplotlib chose its backend before the kernel's was set."""
     pytest.importorskip("matplotlib")

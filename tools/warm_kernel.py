@@ -36,9 +36,8 @@ sys.modules.setdefault("rfc3987_syntax", None)
 WARM = ("numpy", "scipy.linalg", "scipy.signal", "pandas", "matplotlib.pyplot", "control", "IPython.display",
         "acsr_core.study", "acsr_core.study.tables", "acsr_core.study.glue")
 
-#: The kernel's and the client's own modules, imported by :func:`warm` whatever the pages import. Every kernel
-#: imports ``ipykernel.debugger`` (debugpy) as it starts: 0.1 s a page, unless its worker already has.
-MACHINERY = ("ipykernel.kernelapp", "ipykernel.debugger", "nbclient", "run_notebooks")
+#: The kernel's and the client's own modules, imported by :func:`warm` whatever the pages import.
+MACHINERY = ("ipykernel.kernelapp", "nbclient", "run_notebooks")
 
 #: The backend a kernel's matplotlib starts with (ipykernel's default, where ``MPLBACKEND`` is not set).
 INLINE = "module://matplotlib_inline.backend_inline"
