@@ -232,7 +232,7 @@ def schedule(pages_: list[Page], expected) -> list[Page]:
     one of them running alone, one core idle. A worker takes one only when one of the first two
     has finished, so the model is built once.
     """
-    seconds = {page.docname: expected(page) for page in pages_}  # each a lookup in the cache's database: once per page
+    seconds = {page.docname: expected(page) for page in pages_}  # once per page
     if any(seconds.values()):
         return sorted(pages_, key=lambda page: seconds[page.docname], reverse=True)
     late = [page for page in pages_ if page.docname not in LONG]
@@ -260,6 +260,7 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
     outcomes, running = [], {}
     after_bench = [p for p in pages_ if set(READS.get(p.docname, ())) & set(BENCH)]
     first = [p for p in pages_ if p not in after_bench]
+    records = {page.docname: _match(cache, page.nb) for page in pages_}  # one lookup a page: to schedule it and to start it
 
     def report(outcome: Outcome) -> None:
         outcomes.append(outcome)
@@ -269,7 +270,7 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
             log(outcome.error, file=sys.stderr)
 
     def start(pool, page: Page, scratch: Path) -> None:
-        key, record = page_key(page.docname, code, results), _match(cache, page.nb)
+        key, record = page_key(page.docname, code, results), records[page.docname]
         if record is not None and record.data.get("inputs") == key:
             bundle = cache.get_cache_bundle(record.pk)
             for rel in bundle.artifacts.relative_paths:
@@ -299,7 +300,7 @@ def run(pages_: list[Page], results: Path, cache_path: Path, jobs: int = 2, time
         report(Outcome(page.docname, "executed", seconds, tuple(p.relative_to(folder).as_posix() for p in written)))
 
     def expected(page: Page) -> float:
-        record = _match(cache, page.nb)
+        record = records[page.docname]
         return record.data.get("execution_seconds", 0.0) if record is not None else 0.0
 
     # The workers are forked from one fresh process, the fork server (_fork_server: started by start_workers
