@@ -132,12 +132,13 @@ def main(argv: list[str]) -> int:
     start, jobs = time.perf_counter(), int(os.environ.get("BOOK_JOBS", "2"))
     book, results = Path(known.path_source).resolve(), results_dir()
     build = Path(known.path_output or book).resolve() / "_build"
+    cache = build / ".jupyter_cache"
     stamp_path, key = build / STAMP, inputs_key(book, results, argv)
     stamp = json.loads(stamp_path.read_text()) if stamp_path.is_file() else {}
     if up_to_date(stamp, key, results, build / "html"):
         print(f"book: up to date, nothing it is built from has changed ({build / 'html' / 'index.html'})")
         return 0
-    if not (build / ".jupyter_cache").is_dir():  # from nothing, every page runs: their workers import meanwhile
+    if not cache.is_dir():  # from nothing, every page runs: their workers import meanwhile
         book_cache.start_workers()
     build.mkdir(parents=True, exist_ok=True)
     stamp_path.write_text(json.dumps({**stamp, "key": None}))  # not up to date until this build succeeds; what it produced stays known
@@ -149,7 +150,7 @@ def main(argv: list[str]) -> int:
     pages = book_cache.pages(book)
     preload = threading.Thread(target=_import_for_sphinx, daemon=True)
     preload.start()
-    outcomes = book_cache.run(pages, results, build / ".jupyter_cache", jobs, timeout)
+    outcomes = book_cache.run(pages, results, cache, jobs, timeout)
     preload.join()
     failed = [o.docname for o in outcomes if o.status == "failed"]
     ran = sum(o.status == "executed" for o in outcomes)
@@ -163,7 +164,7 @@ def main(argv: list[str]) -> int:
         for name in sorted(set(stamp.get("produced", {})) - produced - {"claims.csv"}):
             (results / name).unlink(missing_ok=True)
 
-    status = sphinx(argv, build / ".jupyter_cache", jobs)
+    status = sphinx(argv, cache, jobs)
     if status == 0:
         produced = {n: _sha(results / n) for n in sorted(produced | {"claims.csv"}) if (results / n).is_file()}
         stamp_path.write_text(json.dumps({"key": inputs_key(book, results, argv), "results": str(results), "produced": produced}))
