@@ -30,19 +30,33 @@ UV_LINES = awk '/^uv==/ {p = 1} p {print} p && !/\\$$/ {exit}' environment.lock
 
 # With uv: pip installs uv from its hashed lines, then uv installs the whole lock,
 # every file checked against its hash. uv reads no pip configuration: it uses its
-# default index (PyPI) and its own cache. It compiles the bytecode at install, as
-# pip does: where PYTHONDONTWRITEBYTECODE is set, nothing else would, and every
-# process would compile every module it imports (Sphinx, each kernel) anew.
+# default index (PyPI) and its own cache. The pip is the machine's (22.3 or newer: `pip --python`
+# installs into the environment), so that the environment needs none of its own (its
+# creation and compiling took 5 s); where the machine's Python has no such pip, the
+# environment gets its own. The bytecode is compiled at install, as pip does: where
+# PYTHONDONTWRITEBYTECODE is set, nothing else would, and every process would compile
+# every module it imports (Sphinx, each kernel) anew. The packages' own tests (no
+# process here imports them, and they are 40 % of the compiling) are left out; the
+# rest is compiled in as many processes as there are cores, 400 files at a time.
+SITE_PACKAGES = $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+
 $(STAMP): environment.lock pyproject.toml
 	rm -rf $(VENV)
-	$(PYTHON) -m venv $(VENV)
 ifeq ($(INSTALLER),uv)
-	$(UV_LINES) > $(VENV)/uv-requirements.txt
-	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirements.txt
-	$(BIN)/uv pip sync --quiet --python $(BIN)/python --require-hashes --compile-bytecode environment.lock
+	if $(PYTHON) -c 'import sys, pip; sys.exit(tuple(map(int, pip.__version__.split(".")[:2])) < (22, 3))' 2>/dev/null; then \
+	    $(PYTHON) -m venv --without-pip $(VENV) && PIP="$(PYTHON) -m pip --python $(BIN)/python"; \
+	else \
+	    $(PYTHON) -m venv $(VENV) && PIP="$(BIN)/python -m pip"; \
+	fi && \
+	$(UV_LINES) > $(VENV)/uv-requirements.txt && \
+	$$PIP install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirements.txt
+	$(BIN)/uv pip sync --quiet --python $(BIN)/python --require-hashes environment.lock
+	find $(SITE_PACKAGES) -name '*.py' -not -path '*/tests/*' -not -path '*/test/*' -print0 | \
+	    xargs -0 -P $$(nproc) -n 400 $(BIN)/python -m compileall -q
 	$(BIN)/uv pip install --quiet --python $(BIN)/python --no-deps --no-build-isolation --editable .
 	$(BIN)/uv pip check --quiet --python $(BIN)/python
 else
+	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --require-hashes --no-deps -r environment.lock
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --editable .
 	$(BIN)/python -m pip check
