@@ -1,6 +1,6 @@
 """``make bench-build``: the set-up, the book and the tests of this commit, timed against main before this work, in one run.
 
-    python -m benchmarks.build_speed [--base COMMIT] [--no-cold]
+    python -m benchmarks.build_speed [--base COMMIT] [--no-cold] [--repeat N]
 
 Both sides are fresh checkouts in temporary git worktrees (``HEAD``, and ``--base``, by default
 the commit where this branch left main), each with its own ``.venv``, ``book/_build`` and
@@ -14,10 +14,16 @@ the commit where this branch left main), each with its own ``.venv``, ``book/_bu
 - ``make test`` on each, after its book (ours takes the notebooks from the book's cache), and
   our ``make test-fast``.
 
+The set-up and the book from nothing, the two measures of a few tens of seconds, are measured
+in ``--repeat`` pairs (default 3), base first in the odd pairs and ours first in the even ones,
+each from nothing (no environment; no build, page cache, study cache or results). A shared
+machine's speed drifts, here by up to two times within minutes, and slows both sides of a pair
+alike only while it holds: each pair gives a ratio, and the acceptance ratio is their median,
+with every pair's ratio beside it.
+
 Each row: wall and CPU time, the largest resident memory of one process, the load average
-before and after (other work on the machine slows both sides alike only if it is steady:
-read the ratios with the load). Writes ``results/bench_build_speed.csv`` and the acceptance
-ratios to ``results/bench_build_speed_ratios.csv``.
+before and after (read the ratios with the load). Writes ``results/bench_build_speed.csv`` and
+the acceptance ratios to ``results/bench_build_speed_ratios.csv``.
 """
 
 from __future__ import annotations
@@ -63,8 +69,19 @@ def _edit(tree: Path, code: bool) -> None:
     nbformat.write(nb, path)
 
 
-def run(base: str, cold: bool = True, log=print) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Every measurement (rows) and the acceptance ratios."""
+def _from_nothing(tree: Path, *paths: str) -> None:
+    """Remove what a previous measurement left in ``tree``: the environment, or the build, caches and results."""
+    for name in paths:
+        shutil.rmtree(tree / name, ignore_errors=True)
+
+
+BUILT = ("book/_build", ".cache", ".jupyter_cache", "results")  # what a build leaves, on either side
+
+
+def run(base: str, cold: bool = True, repeat: int = 3, log=print) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every measurement (rows, each with its ``pair``) and the acceptance ratios."""
+    if repeat < 1:
+        raise ValueError(f"build_speed.run: repeat must be 1 or more, not {repeat}")
     rows = []
     with tempfile.TemporaryDirectory(prefix="acsr-bench-build-") as tmp:
         trees = {"base": Path(tmp) / "base", "ours": Path(tmp) / "ours"}
@@ -72,24 +89,29 @@ def run(base: str, cold: bool = True, log=print) -> tuple[pd.DataFrame, pd.DataF
         _git("worktree", "add", "--detach", str(trees["ours"]), "HEAD")
         commits = {side: _git("rev-parse", "--short", "HEAD", cwd=tree) for side, tree in trees.items()}
         try:
-            def step(label, side, command, **extra):
-                log(f"{label} ({side} {commits[side]}): {' '.join(command)}", flush=True)
+            def step(label, side, command, pair=1, **extra):
+                log(f"{label} ({side} {commits[side]}, pair {pair}): {' '.join(command)}", flush=True)
                 load_before = os.getloadavg()[0]
                 record = measure(command, cwd=trees[side], env=_environment(trees[side], **extra), timeout=7200)
                 output = record.pop("output")
                 if record["returncode"]:
                     log(output[-4000:])
-                rows.append({"step": label, "side": side, "commit": commits[side], "command": " ".join(command),
+                rows.append({"step": label, "side": side, "pair": pair, "commit": commits[side], "command": " ".join(command),
                              **record, "load_before": load_before, "load_after": os.getloadavg()[0]})
                 log(f"  {record['wall_s']:.1f} s (load {load_before:.1f} -> {os.getloadavg()[0]:.1f})", flush=True)
 
-            step("set-up", "base", ["make", "env"])
-            step("set-up", "ours", ["make", "env"])
+            def pairs(label, commands, leave):
+                """``repeat`` pairs of ``label``, alternating which side goes first; each from nothing."""
+                for pair in range(1, repeat + 1):
+                    for side in ("base", "ours") if pair % 2 else ("ours", "base"):
+                        _from_nothing(trees[side], *leave)
+                        step(label, side, commands[side], pair)
+
+            pairs("set-up", {"base": ["make", "env"], "ours": ["make", "env"]}, (".venv",))
             if cold:
-                shutil.rmtree(trees["ours"] / ".venv")
+                _from_nothing(trees["ours"], ".venv")
                 step("set-up, empty uv cache", "ours", ["make", "env"], UV_CACHE_DIR=str(Path(tmp) / "uv-cache"))
-            step("book from nothing", "base", ["make", "book"])
-            step("book from nothing", "ours", ["make", "book-clean"])
+            pairs("book from nothing", {"base": ["make", "book"], "ours": ["make", "book-clean"]}, BUILT)
             step("book, nothing changed", "ours", ["make", "book"])
             _edit(trees["ours"], code=False)
             step("book, prose of one chapter edited", "ours", ["make", "book"])
@@ -108,15 +130,23 @@ def run(base: str, cold: bool = True, log=print) -> tuple[pd.DataFrame, pd.DataF
 
 
 def ratios(table: pd.DataFrame) -> pd.DataFrame:
-    """The issue's acceptance ratios from :func:`run`'s rows (wall times)."""
-    wall = {(r.step, r.side): r.wall_s for r in table.itertuples()}
+    """The issue's acceptance ratios from :func:`run`'s rows (wall times).
+
+    Where both steps of a measure were timed in the same pairs, its ratio is the median of the
+    pairs' ratios (each listed in ``pairs``) and its times the medians of each side's; otherwise
+    (a step of ours against another one of ours) the median times' ratio.
+    """
+    walls = table.assign(pair=table.get("pair", 1))
+    wall = {key: group.set_index("pair").wall_s for key, group in walls.groupby(["step", "side"])}
 
     def row(what, ours, against, limit, seconds=None):
-        a, b = wall.get(ours), wall.get(against)
-        ratio = a / b if a is not None and b else float("nan")
-        met = ratio <= limit and (seconds is None or a <= seconds)
+        a, b = (wall.get(key, pd.Series(dtype=float)) for key in (ours, against))
+        paired = (a / b).dropna() if ours[0] == against[0] else pd.Series(dtype=float)
+        ratio = paired.median() if len(paired) else a.median() / b.median()
+        met = ratio <= limit and (seconds is None or a.median() <= seconds)
         target = f"<= {limit:g}" + (f" and <= {seconds:g} s" if seconds else "")
-        return {"measure": what, "ours_s": a, "against_s": b, "ratio": ratio, "target": target, "met": bool(met)}
+        return {"measure": what, "ours_s": a.median(), "against_s": b.median(), "ratio": ratio,
+                "pairs": ", ".join(f"{r:.3f}" for r in paired), "target": target, "met": bool(met)}
 
     out = [row("fresh set-up: uv against the base's pip", ("set-up", "ours"), ("set-up", "base"), 1 / 3)]
     if ("set-up, empty uv cache", "ours") in wall:
@@ -133,12 +163,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.build_speed", description=__doc__.splitlines()[0])
     parser.add_argument("--base", default=None, help="the commit to compare with (default: git merge-base HEAD main)")
     parser.add_argument("--no-cold", action="store_true", help="skip the set-up with an empty uv cache (it downloads the lock)")
+    parser.add_argument("--repeat", type=int, default=3, help="pairs of the set-up and of the book from nothing (default 3)")
     args = parser.parse_args(argv)
     if _git("status", "--porcelain", "--untracked-files=no"):
         print("note: uncommitted changes are not measured (the worktrees check out HEAD)", file=sys.stderr)
-    table, accept = run(args.base or _git("merge-base", "HEAD", "main"), cold=not args.no_cold)
+    table, accept = run(args.base or _git("merge-base", "HEAD", "main"), cold=not args.no_cold, repeat=args.repeat)
     with pd.option_context("display.width", 220, "display.max_colwidth", 60):
-        print(table[["step", "side", "commit", "wall_s", "cpu_s", "peak_process_rss_mb", "load_before", "load_after", "returncode"]]
+        print(table[["step", "side", "pair", "commit", "wall_s", "cpu_s", "peak_process_rss_mb", "load_before", "load_after", "returncode"]]
               .to_string(index=False))
         print(accept.to_string(index=False))
     print(f"wrote {io.write_table(table, 'bench_build_speed')} and {io.write_table(accept, 'bench_build_speed_ratios')}")

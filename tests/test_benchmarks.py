@@ -115,3 +115,22 @@ def test_bench_build_ratios():
     accept = build_speed.ratios(pd.DataFrame(rows, columns=["step", "side", "wall_s"])).set_index("measure")
     assert accept.ratio.round(3).tolist() == [0.2, round(12 / 180, 3), 0.45, 0.6]
     assert accept.met.tolist() == [True, False, True, False]  # 12 s is over 10 s; 0.6 is over 0.5
+
+
+def test_bench_build_ratios_of_repeated_pairs_are_their_median():
+    """Three pairs of each: the ratio is the median of the pairs' ratios, not the ratio of the medians."""
+    import pandas as pd
+
+    rows = [("set-up", "base", 1, 60.0), ("set-up", "ours", 1, 15.0), ("set-up", "ours", 2, 30.0), ("set-up", "base", 2, 60.0),
+            ("set-up", "base", 3, 30.0), ("set-up", "ours", 3, 12.0),
+            ("book from nothing", "base", 1, 100.0), ("book from nothing", "ours", 1, 48.0),
+            ("book from nothing", "ours", 2, 90.0), ("book from nothing", "base", 2, 170.0),
+            ("book from nothing", "base", 3, 90.0), ("book from nothing", "ours", 3, 47.0),
+            ("book, nothing changed", "ours", 1, 1.0), ("tests", "base", 1, 300.0), ("tests", "ours", 1, 100.0)]
+    accept = build_speed.ratios(pd.DataFrame(rows, columns=["step", "side", "pair", "wall_s"])).set_index("measure")
+    setup, book = accept.iloc[0], accept.loc["full build from nothing: ours against the base's"]
+    assert setup.pairs == "0.250, 0.500, 0.400" and setup.ratio == 0.4 and not setup.met  # the ratio of the medians: 0.25
+    assert book.pairs == "0.480, 0.529, 0.522" and round(book.ratio, 3) == 0.522 and not book.met
+    assert (book.ours_s, book.against_s) == (48.0, 100.0)
+    nothing = accept.loc["make book, nothing changed, against our full build"]
+    assert nothing.ratio == 1.0 / 48.0 and nothing.pairs == "" and nothing.met
