@@ -18,6 +18,11 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 # and single-threaded reductions make the results bit-for-bit repeatable.
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
+# Python writes each module's bytecode when it first imports it, as it does by default, even
+# where PYTHONDONTWRITEBYTECODE is set: otherwise every process (Sphinx, each kernel, each
+# test) would compile every module it imports anew. The set-up compiles nothing; the first
+# build compiles the 2,400 modules it imports, and the 3,500 no process here imports never are.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: all env book book-clean notebooks test test-fast lint lab lock bench bench-build clean check-browser check-determinism calibrate
 
@@ -30,16 +35,10 @@ UV_LINES = awk '/^uv==/ {p = 1} p {print} p && !/\\$$/ {exit}' environment.lock
 
 # With uv: pip installs uv from its hashed lines, then uv installs the whole lock,
 # every file checked against its hash. uv reads no pip configuration: it uses its
-# default index (PyPI) and its own cache. The pip is the machine's (22.3 or newer: `pip --python`
-# installs into the environment), so that the environment needs none of its own (its
-# creation and compiling took 5 s); where the machine's Python has no such pip, the
-# environment gets its own. The bytecode is compiled at install, as pip does: where
-# PYTHONDONTWRITEBYTECODE is set, nothing else would, and every process would compile
-# every module it imports (Sphinx, each kernel) anew. The packages' own tests (no
-# process here imports them, and they are 40 % of the compiling) are left out; the
-# rest is compiled in as many processes as there are cores, 400 files at a time.
-SITE_PACKAGES = $$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
-
+# default index (PyPI) and its own cache. The pip is the machine's (22.3 or newer:
+# `pip --python` installs into the environment), so that the environment needs none
+# of its own (its creation and compiling took 5 s); where the machine's Python has no
+# such pip, the environment gets its own. Nothing is compiled (see PYTHONDONTWRITEBYTECODE).
 $(STAMP): environment.lock pyproject.toml
 	rm -rf $(VENV)
 ifeq ($(INSTALLER),uv)
@@ -51,8 +50,6 @@ ifeq ($(INSTALLER),uv)
 	$(UV_LINES) > $(VENV)/uv-requirements.txt && \
 	$$PIP install --quiet --require-hashes --no-deps -r $(VENV)/uv-requirements.txt
 	$(BIN)/uv pip sync --quiet --python $(BIN)/python --require-hashes environment.lock
-	find $(SITE_PACKAGES) -name '*.py' -not -path '*/tests/*' -not -path '*/test/*' -print0 | \
-	    xargs -0 -P $$(nproc) -n 400 $(BIN)/python -m compileall -q
 	$(BIN)/uv pip install --quiet --python $(BIN)/python --no-deps --no-build-isolation --editable .
 	$(BIN)/uv pip check --quiet --python $(BIN)/python
 else
