@@ -113,8 +113,8 @@ def test_bench_build_ratios():
     import pandas as pd
 
     accept = build_speed.ratios(pd.DataFrame(rows, columns=["step", "side", "wall_s"])).set_index("measure")
-    assert accept.ratio.round(3).tolist() == [0.2, round(12 / 180, 3), 0.45, 0.6]
-    assert accept.met.tolist() == [True, False, True, False]  # 12 s is over 10 s; 0.6 is over 0.5
+    assert accept.ratio.round(3).tolist() == [0.2, round(12 / 180, 3), 0.45, 0.6, round(240 / 700, 3)]
+    assert accept.met.tolist() == [True, False, True, False, None]  # 12 s is over 10 s; 0.6 is over 0.5; the last has no target
 
 
 def test_bench_build_ratios_of_repeated_pairs_are_their_median():
@@ -134,3 +134,5 @@ def test_bench_build_ratios_of_repeated_pairs_are_their_median():
     assert (book.ours_s, book.against_s) == (48.0, 100.0)
     nothing = accept.loc["make book, nothing changed, against our full build"]
     assert nothing.ratio == 1.0 / 48.0 and nothing.pairs == "" and nothing.met
+    first = accept.loc["set-up and the first build after it: ours against the base's"]  # the median set-up and the first pair's build
+    assert (first.ours_s, first.against_s) == (15.0 + 48.0, 60.0 + 100.0)
