@@ -21,7 +21,8 @@ export OMP_NUM_THREADS := 1
 # Python writes each module's bytecode when it first imports it, as it does by default, even
 # where PYTHONDONTWRITEBYTECODE is set: otherwise every process (Sphinx, each kernel, each
 # test) would compile every module it imports anew. The set-up compiles nothing; the first
-# build compiles the 2,400 modules it imports, and the 3,500 no process here imports never are.
+# build compiles the 2,600 modules it imports, and the 5,400 files of the environment no process
+# here imports never are.
 unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: all env book book-clean notebooks test test-fast lint lab lock bench bench-build clean check-browser check-determinism calibrate
