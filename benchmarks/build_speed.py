@@ -18,10 +18,9 @@ The set-up and the book from nothing, the two measures of a few tens of seconds,
 in ``--repeat`` pairs (default 3), base first in the odd pairs and ours first in the even ones,
 each from nothing (no environment; no build, page cache, study cache or results: the environment
 stays, and our first build writes the bytecode of the modules it imports, which the next ones
-find, as a reader's would). A shared
-machine's speed drifts, here by up to two times within minutes, and slows both sides of a pair
-alike only while it holds: each pair gives a ratio, and the acceptance ratio is their median,
-with every pair's ratio beside it.
+find, as a reader's would). A shared machine's speed drifts, here by up to two times within
+minutes, and slows both sides of a pair alike only while it holds: each pair gives a ratio, and
+the acceptance ratio is their median, with every pair's ratio beside it.
 
 Each row: wall and CPU time, the largest resident memory of one process, the load average
 before and after (read the ratios with the load). Writes ``results/bench_build_speed.csv`` and
@@ -160,7 +159,7 @@ def ratios(table: pd.DataFrame) -> pd.DataFrame:
     ]
     # Ours compiles no bytecode at the set-up, its first build does: the two together, for each side (no target).
     if all(len(wall.get((step, side), ())) for step in ("set-up", "book from nothing") for side in ("ours", "base")):
-        a, b = (wall[("set-up", side)].median() + wall[("book from nothing", side)].iloc[0] for side in ("ours", "base"))
+        a, b = (wall[("set-up", side)].median() + wall[("book from nothing", side)].loc[1] for side in ("ours", "base"))
         out.append({"measure": "set-up and the first build after it: ours against the base's", "ours_s": a, "against_s": b,
                     "ratio": a / b, "pairs": "", "target": "(information)", "met": None})
     return pd.DataFrame(out)
